@@ -998,6 +998,7 @@ pub fn physics_toml(s: &Scene) -> String {
     c.time.max_steps = None;
     c.output = Output::default();
     c.run.threads = 0;
+    c.run.balance_interval = 0;
     c.checkpoint = CheckpointConfig::default();
     c.resolved_toml()
 }

@@ -166,6 +166,7 @@ pub fn main() -> i32 {
                 out: out.clone(),
                 threads,
                 progress: !quiet,
+                comm: crate::domain::world(),
             };
             run_and_report(&opts, || run(&loaded, &opts))
         }
@@ -196,6 +197,7 @@ pub fn main() -> i32 {
                 out: out.clone(),
                 threads,
                 progress: !quiet,
+                comm: crate::domain::world(),
             };
             if !quiet {
                 eprintln!(
@@ -305,7 +307,17 @@ fn run_and_report(
         eprintln!("warning: cannot install signal handlers: {e}");
     }
     let out = &opts.out;
+    let rank = opts.comm.as_ref().map(|c| c.rank()).unwrap_or(0);
     match f() {
+        Ok(_) if rank != 0 => 0,
+        Err(e) if rank != 0 => {
+            // the rank that found a bad value names it; the others stay quiet
+            let code = exit_code(&e);
+            if matches!(e, Error::NonFinite { .. } | Error::StepCollapse { .. }) {
+                eprintln!("rank {rank}: {e}");
+            }
+            code
+        }
         Ok(s) => {
             println!(
                 "{}: {} particles, {} steps ({} rejected), t = {:.6e}, wall {:.2} s, RHS {:.2} s, {:.3e} pair interactions/s",
@@ -375,10 +387,16 @@ fn stability(opts: crate::stability::Options, threads: usize) -> i32 {
 fn report(e: Error) -> i32 {
     if let Error::Interrupted { .. } = e {
         eprintln!("stopped: {e}");
-        return crate::checkpoint::EXIT_INTERRUPTED;
+    } else {
+        eprintln!("error: {e}");
     }
-    eprintln!("error: {e}");
+    exit_code(&e)
+}
+
+/// The process exit code of an error (README "Exit codes").
+fn exit_code(e: &Error) -> i32 {
     match e {
+        Error::Interrupted { .. } => crate::checkpoint::EXIT_INTERRUPTED,
         Error::Config { .. } | Error::Syntax { .. } => 2,
         _ => 1,
     }

@@ -22,6 +22,7 @@ pub mod checkpoint;
 pub mod cli;
 pub mod config;
 pub mod diagnose;
+pub mod domain;
 pub mod eos;
 pub mod error;
 pub mod integrate;

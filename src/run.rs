@@ -25,6 +25,8 @@ pub struct RunOptions {
     pub threads: Option<usize>,
     /// Print progress (a bar on a terminal, log lines otherwise).
     pub progress: bool,
+    /// The ranks of a decomposed run (`None`: this process alone).
+    pub comm: Option<std::sync::Arc<dyn crate::domain::Comm>>,
 }
 
 /// What `summary.json` holds.
@@ -92,6 +94,26 @@ pub struct Summary {
     /// L1(ρ) against the scene's reference solution, if it has one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub l1_rho: Option<f64>,
+    /// Ranks of the run (MPI processes).
+    pub ranks: usize,
+    /// Particles each rank owns at the end.
+    pub particles_per_rank: Vec<usize>,
+    /// Pair interactions each rank evaluated (its halo's included), summed over right-hand sides.
+    pub pairs_per_rank: Vec<u64>,
+    /// Fraction of the wall time spent in communication, waiting included (mean over ranks).
+    pub comm_wait_fraction: f64,
+    /// The same, largest rank.
+    pub comm_wait_fraction_max: f64,
+    /// max/mean − 1 of the pair interactions per rank over the run (measured work).
+    pub imbalance: f64,
+    /// max/mean − 1 of the estimated work per rank after the last load-balancing pass.
+    pub balance_imbalance: f64,
+    /// Load-balancing passes.
+    pub balances: u64,
+    /// Halo particles received per right-hand side (mean over ranks, last evaluation).
+    pub halo_particles: f64,
+    /// Particles that migrated between ranks (all ranks, whole run).
+    pub migrated: u64,
 }
 
 /// Run a scene to its end time, writing everything under `opts.out`.
@@ -116,6 +138,18 @@ fn run_from(loaded: &LoadedScene, opts: &RunOptions, ck: Option<&Checkpoint>) ->
 }
 
 fn snapshot(
+    sim: &mut Simulation,
+    dir: &Path,
+    k: usize,
+    csv: bool,
+    vtu: bool,
+    pvd: &mut Vec<(f64, String)>,
+) -> Result<()> {
+    sim.gathered(|sim| snapshot_whole(sim, dir, k, csv, vtu, pvd))?;
+    Ok(())
+}
+
+fn snapshot_whole(
     sim: &Simulation,
     dir: &Path,
     k: usize,
@@ -151,7 +185,10 @@ fn run_inner(
     let snaps = out.join("snapshots");
     std::fs::create_dir_all(&snaps).map_err(|e| Error::io(&snaps, e))?;
     let resolved = loaded.scene.resolved_toml();
-    io::write_text(&out.join("scene.resolved.toml"), &resolved)?;
+    let root = opts.comm.as_ref().is_none_or(|c| c.rank() == 0);
+    if root {
+        io::write_text(&out.join("scene.resolved.toml"), &resolved)?;
+    }
     let sc = &loaded.scene;
     let (t0, t_end) = (sc.time.t_start, sc.time.t_end);
     let interval = sc.output.snapshot_interval;
@@ -177,14 +214,17 @@ fn run_inner(
         next_out = if interval > 0.0 { t0 + interval } else { t_end };
         snap_at_end = false;
     }
+    if let Some(c) = &opts.comm {
+        sim.attach(c.clone(), sc.run.balance_interval);
+    }
     let dim = sim.dim();
     let csv = sc.output.csv.unwrap_or(dim == 1);
     let vtu = sc.output.vtu;
     if ck.is_none() {
-        snapshot(&sim, &snaps, k, csv, vtu, &mut pvd)?;
+        snapshot(&mut sim, &snaps, k, csv, vtu, &mut pvd)?;
         k += 1;
     }
-    let mut ckpt = checkpoint::Schedule::new(out, sc, sim.t, opts.progress);
+    let mut ckpt = checkpoint::Schedule::new(out, sc, sim.t, opts.progress && root);
     let step_delay = std::env::var(STEP_DELAY_ENV)
         .ok()
         .and_then(|v| v.parse::<u64>().ok())
@@ -196,7 +236,8 @@ fn run_inner(
             snap_at_end,
             pvd: pvd.to_vec(),
         };
-    let bar = if opts.progress && std::io::stderr().is_terminal() {
+    let progress = opts.progress && root;
+    let bar = if progress && std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(1000);
         b.set_style(
             indicatif::ProgressStyle::with_template(
@@ -213,21 +254,26 @@ fn run_inner(
     while sim.t < t_end && sim.step < max_steps {
         let t_stop = next_out.min(t_end);
         if let Err(e) = sim.advance(t_stop) {
-            // keep the last good state for inspection
-            let _ = io::write_csv(&out.join("last_good.csv"), &sim);
-            let _ = io::write_snapshot_vtu(&out.join("last_good.vtu"), &sim);
-            let _ = io::write_text(&out.join("failure.txt"), &format!("{e}\n"));
+            // keep the last good state for inspection (every rank fails the same step)
+            let msg = format!("{e}\n");
+            let _ = sim.gathered(|s| {
+                let _ = io::write_csv(&out.join("last_good.csv"), s);
+                let _ = io::write_snapshot_vtu(&out.join("last_good.vtu"), s);
+                io::write_text(&out.join("failure.txt"), &msg)
+            });
             return Err(e);
         }
         snap_at_end = false;
         if sim.t >= t_stop && t_stop == next_out && sim.t < t_end {
             sim.refresh_derived();
-            snapshot(&sim, &snaps, k, csv, vtu, &mut pvd)?;
+            snapshot(&mut sim, &snaps, k, csv, vtu, &mut pvd)?;
             if sc.output.picture {
                 // the pictures at the set (snapshot) times, like the paper's figures
                 let pics = out.join("pictures");
-                std::fs::create_dir_all(&pics).map_err(|e| Error::io(&pics, e))?;
-                crate::io::pictures::final_picture(&sim, &pics.join(format!("snap_{k:04}.png")))?;
+                sim.gathered(|s| {
+                    std::fs::create_dir_all(&pics).map_err(|e| Error::io(&pics, e))?;
+                    crate::io::pictures::final_picture(s, &pics.join(format!("snap_{k:04}.png")))
+                })?;
             }
             k += 1;
             next_out += interval;
@@ -236,11 +282,16 @@ fn run_inner(
         if let Some(d) = step_delay {
             std::thread::sleep(d);
         }
-        if ckpt.due(&sim) {
-            ckpt.write(&sim, &resolved, &run_state(k, next_out, snap_at_end, &pvd))?;
+        let due = ckpt.due(&sim);
+        if sim.rank0_says(due) {
+            let rs = run_state(k, next_out, snap_at_end, &pvd);
+            sim.gathered(|s| ckpt.write(s, &resolved, &rs))?;
         }
-        if checkpoint::stop_requested() {
-            let path = ckpt.write(&sim, &resolved, &run_state(k, next_out, snap_at_end, &pvd))?;
+        if sim.any_rank(checkpoint::stop_requested()) {
+            let rs = run_state(k, next_out, snap_at_end, &pvd);
+            let path = sim
+                .gathered(|s| ckpt.write(s, &resolved, &rs))?
+                .unwrap_or_default();
             if let Some(b) = &bar {
                 b.finish_and_clear();
             }
@@ -260,7 +311,7 @@ fn run_inner(
                 sim.dts.last().unwrap_or(&0.0),
                 sim.limiter()
             ));
-        } else if opts.progress {
+        } else if progress {
             let pct = (frac * 10.0) as usize;
             if pct > last_log {
                 last_log = pct;
@@ -279,54 +330,80 @@ fn run_inner(
     }
     if ckpt.at_end() {
         // before the final refresh: the state a longer run would continue from
-        ckpt.write(&sim, &resolved, &run_state(k, next_out, snap_at_end, &pvd))?;
+        let rs = run_state(k, next_out, snap_at_end, &pvd);
+        sim.gathered(|s| ckpt.write(s, &resolved, &rs))?;
     }
     sim.refresh_derived();
     if !snap_at_end {
-        snapshot(&sim, &snaps, k, csv, vtu, &mut pvd)?;
+        snapshot(&mut sim, &snaps, k, csv, vtu, &mut pvd)?;
     }
-    io::write_csv(&out.join("final.csv"), &sim)?;
-    let l1 = validation::riemann_of(sc).map(|(ex, x0, range)| {
-        validation::l1_error(
-            sim.store.get(Field::X),
-            sim.store.get(Field::Rho),
-            |x| ex.at(x, sim.t - t0, x0).rho,
-            range,
-        )
-    });
-    // two materials / a stiffened gas: the two-material exact solution
-    let l1 = l1.or_else(|| {
-        validation::stiff_riemann_of(sc).map(|(ex, x0, range)| {
-            validation::l1_error(
-                sim.store.get(Field::X),
-                sim.store.get(Field::Rho),
-                |x| ex.at(x, sim.t - t0, x0).rho,
-                range,
-            )
-        })
-    });
-    if sc.output.picture {
-        let pics = out.join("pictures");
-        std::fs::create_dir_all(&pics).map_err(|e| Error::io(&pics, e))?;
-        crate::io::pictures::final_picture(&sim, &pics.join("final.png"))?;
-    }
+    let l1 = sim.gathered(|sim| {
+        io::write_csv(&out.join("final.csv"), sim)?;
+        if sc.output.picture {
+            let pics = out.join("pictures");
+            std::fs::create_dir_all(&pics).map_err(|e| Error::io(&pics, e))?;
+            crate::io::pictures::final_picture(sim, &pics.join("final.png"))?;
+        }
+        Ok(l1_of(sim, sc, t0))
+    })?;
+    let l1 = l1.flatten();
     let (dm, dp, de) = sim.conservation_errors();
     let st = &sim.eval.stats;
     let mut dts = sim.dts.clone();
     dts.sort_by(|a, b| a.total_cmp(b));
     let rss = io::peak_rss_bytes().unwrap_or(0);
+    let wall_s = wall.elapsed().as_secs_f64();
+    let (_, ranks) = sim.rank_size();
+    let dstats = sim
+        .par
+        .as_ref()
+        .map(|p| p.stats.clone())
+        .unwrap_or_default();
+    let wait = sim
+        .par
+        .as_ref()
+        .map(|p| p.comm.wait_seconds())
+        .unwrap_or(0.0);
+    // per-rank figures: [particles, pairs, wait fraction, rss, halo, migrated, injected, clamped]
+    let mine = [
+        sim.store.len() as f64,
+        st.pair_interactions as f64,
+        wait / wall_s.max(1e-12),
+        rss as f64,
+        dstats.last_halo as f64,
+        dstats.migrated as f64,
+        sim.injected_mass,
+        sim.eval
+            .phys
+            .fluids
+            .iter()
+            .map(|m| m.clamped())
+            .sum::<u64>() as f64,
+        st.seconds,
+    ];
+    let all = match sim.par.as_ref().filter(|p| p.active()) {
+        Some(p) => p.comm.allgather_f64(&mine),
+        None => mine.to_vec(),
+    };
+    let per = |k: usize| -> Vec<f64> { all.chunks(mine.len()).map(|r| r[k]).collect() };
+    let sum = |k: usize| -> f64 { per(k).iter().sum() };
+    let max = |k: usize| -> f64 { per(k).iter().cloned().fold(0.0, f64::max) };
+    let particles = sum(0) as usize;
+    let pairs = sum(1) as u64;
+    let rhs_seconds = max(8);
+    let jet_tip = sim.jet_tip();
     let summary = Summary {
         scene: sc.scene.name.clone(),
         dimension: dim,
-        particles: sim.store.len(),
+        particles,
         steps: sim.step,
         rejected_steps: sim.rejected,
         rhs_evaluations: st.evaluations,
         t_end: sim.t,
-        wall_seconds: wall.elapsed().as_secs_f64(),
-        rhs_seconds: st.seconds,
-        pair_interactions: st.pair_interactions,
-        pips: st.pair_interactions as f64 / st.seconds.max(1e-12),
+        wall_seconds: wall_s,
+        rhs_seconds,
+        pair_interactions: pairs,
+        pips: pairs as f64 / rhs_seconds.max(1e-12),
         passes: sim
             .eval
             .phys
@@ -351,14 +428,51 @@ fn run_inner(
         slabs: st.last_slabs,
         pair_window_peak_bytes: st.window_peak_bytes,
         pair_window_fraction: st.window_peak_pairs as f64 / st.last_pairs.max(1) as f64,
-        peak_rss_bytes: rss,
-        bytes_per_particle: rss as f64 / sim.store.len().max(1) as f64,
-        injected_mass: sim.injected_mass,
-        jet_tip: sim.jet_tip(),
-        eos_clamped: sim.eval.phys.fluids.iter().map(|m| m.clamped()).sum(),
+        peak_rss_bytes: sum(3) as u64,
+        bytes_per_particle: sum(3) / particles.max(1) as f64,
+        injected_mass: sum(6),
+        jet_tip,
+        eos_clamped: sum(7) as u64,
         l1_rho: l1,
+        ranks,
+        particles_per_rank: per(0).iter().map(|&p| p as usize).collect(),
+        pairs_per_rank: per(1).iter().map(|&p| p as u64).collect(),
+        comm_wait_fraction: sum(2) / ranks as f64,
+        comm_wait_fraction_max: max(2),
+        imbalance: crate::domain::imbalance(&per(1)),
+        balance_imbalance: dstats.balance_imbalance,
+        balances: dstats.balances,
+        halo_particles: sum(4) / ranks as f64,
+        migrated: sum(5) as u64,
     };
-    let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Other(e.to_string()))?;
-    io::write_text(&out.join("summary.json"), &(json + "\n"))?;
+    if root {
+        let json =
+            serde_json::to_string_pretty(&summary).map_err(|e| Error::Other(e.to_string()))?;
+        io::write_text(&out.join("summary.json"), &(json + "\n"))?;
+    }
     Ok(summary)
+}
+
+/// L1(ρ) of the whole state against the scene's exact solution, if it has one.
+fn l1_of(sim: &Simulation, sc: &crate::config::Scene, t0: f64) -> Option<f64> {
+    let l1 = validation::riemann_of(sc).map(|(ex, x0, range)| {
+        validation::l1_error(
+            sim.store.get(Field::X),
+            sim.store.get(Field::Rho),
+            |x| ex.at(x, sim.t - t0, x0).rho,
+            range,
+        )
+    });
+    // two materials / a stiffened gas: the two-material exact solution
+    let l1 = l1.or_else(|| {
+        validation::stiff_riemann_of(sc).map(|(ex, x0, range)| {
+            validation::l1_error(
+                sim.store.get(Field::X),
+                sim.store.get(Field::Rho),
+                |x| ex.at(x, sim.t - t0, x0).rho,
+                range,
+            )
+        })
+    });
+    l1
 }

@@ -60,6 +60,13 @@ pub struct Simulation {
     pub injected_mass: f64,
     pub(crate) next_id: u64,
     pub(crate) last_limiter: &'static str,
+    /// The slab decomposition of a run on several ranks (`None`: one process).
+    pub par: Option<crate::domain::Decomp>,
+    /// The store is in sort order for its current positions (cleared when they move).
+    pub(crate) sorted: bool,
+    /// Nozzle buffer particles (constant): a released buffer particle's replacement takes its
+    /// id plus this, so ids stay unique whichever rank releases it.
+    pub(crate) nozzle_slots: u64,
 }
 
 /// The density of the region each particle was made in (ids number particles region by region).
@@ -540,7 +547,19 @@ impl Simulation {
             last_limiter: "cfl",
             injected_mass: 0.0,
             next_id: n as u64,
+            par: None,
+            sorted: false,
+            nozzle_slots: 0,
         };
+        if sim.store.has(Field::Kind) {
+            sim.nozzle_slots = sim
+                .store
+                .col(Field::Kind)
+                .u64()
+                .iter()
+                .filter(|&&k| k == 1)
+                .count() as u64;
+        }
         sim.sort();
         sim.refresh_derived();
         if sim.scene.hydro.calibrate_masses && sim.scene.hydro.density.needs_summation() {
@@ -605,9 +624,12 @@ impl Simulation {
         let x_lo = self.scene.domain.min[0];
         let kind = self.store.col(Field::Kind).u64();
         let x = self.store.get(Field::X);
-        let crossed: Vec<usize> = (0..kind.len())
+        let mut crossed: Vec<usize> = (0..kind.len())
             .filter(|&i| kind[i] == 1 && x[i] >= x_lo)
             .collect();
+        // replacements are appended in id order, whichever rank holds them
+        let ids = self.store.ids();
+        crossed.sort_by_key(|&i| ids[i]);
         if crossed.is_empty() {
             return;
         }
@@ -662,8 +684,11 @@ impl Simulation {
             }
             self.store.col_mut(Field::Kind).u64_mut()[j] = 1;
             self.store.get_mut(Field::X)[j] -= depths[k];
-            self.store.col_mut(Field::Id).u64_mut()[j] = self.next_id;
-            self.next_id += 1;
+            // the replacement of buffer slot k takes id + slots: ids of one slot stay in one
+            // residue class mod slots, so they never collide with another slot's, on any rank
+            let id = self.store.ids()[i] + self.nozzle_slots;
+            self.store.col_mut(Field::Id).u64_mut()[j] = id;
+            self.next_id = self.next_id.max(id + 1);
         }
     }
 
@@ -699,11 +724,15 @@ impl Simulation {
         self.scene.dim()
     }
 
-    /// Largest support radius now.
+    /// Largest support radius now (over all ranks: collective in a decomposed run).
     pub fn h_max(&self) -> f64 {
         match self.eval.phys.h_const {
             Some(h) => h,
-            None => self.store.get(Field::H).iter().cloned().fold(0.0, f64::max),
+            None => {
+                let mut m = [self.store.get(Field::H).iter().cloned().fold(0.0, f64::max)];
+                self.reduce_max(&mut m);
+                m[0]
+            }
         }
     }
 
@@ -724,18 +753,30 @@ impl Simulation {
             cell: [1.0; 3],
             n: [1; 3],
         };
+        // the bounding box of all ranks' particles: [lo..., -hi...]
+        let mut ext = [f64::INFINITY; 6];
         for d in 0..dim {
-            let x = self.store.get(Field::pos(d));
-            let lo = x.iter().cloned().fold(f64::INFINITY, f64::min);
-            let hi = x.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            for &x in self.store.get(Field::pos(d)) {
+                ext[d] = ext[d].min(x);
+                ext[3 + d] = ext[3 + d].min(-x);
+            }
+        }
+        self.reduce_min(&mut ext);
+        for d in 0..dim {
+            let (lo, hi) = (ext[d], -ext[3 + d]);
+            let (lo, hi) = if lo <= hi { (lo, hi) } else { (0.0, 0.0) };
             let n = (((hi - lo) / h_max).floor() as usize).clamp(1, 1 << 20);
             g.origin[d] = lo;
             g.cell[d] = ((hi - lo) / n as f64).max(f64::MIN_POSITIVE);
             g.n[d] = n;
         }
         let pos: Vec<&[f64]> = (0..dim).map(|d| self.store.get(Field::pos(d))).collect();
-        let perm = sort_permutation(&pos, &g);
+        let (perm, keys) = sort_permutation(&pos, self.store.ids(), &g);
         self.store.permute(&perm);
+        if let Some(p) = &mut self.par {
+            p.keys = keys;
+        }
+        self.sorted = true;
     }
 
     /// The state vector (copies of the integrated columns, in `layout` order).
@@ -757,6 +798,10 @@ impl Simulation {
     /// Evaluate the right-hand side at state `y` (`None`: the store's own state) into `out`,
     /// and keep the derived density (and, for variable smoothing, the support) in the store.
     pub fn rhs(&mut self, y: Option<&[Vec<f64>]>, out: &mut RhsOutput) {
+        if y.is_none() && !self.sorted {
+            // the evaluator's sums follow the input order: evaluate in the canonical order
+            self.sort();
+        }
         let dim = self.dim();
         let extra_col = self.extra_col();
         let col = |c: usize, f: Field| -> &[f64] {
@@ -801,7 +846,54 @@ impl Simulation {
             h: &h,
             extra: extra_col.map(|c| col(c, self.layout[c])),
         };
-        self.eval.eval(&inp, out);
+        // the cell grid's frame: all ranks' particles, widened by H for the ghosts
+        let h_local = match self.eval.phys.h_const {
+            Some(hc) => hc,
+            None => h.iter().cloned().fold(0.0, f64::max),
+        };
+        let mut mine = [f64::INFINITY; 7];
+        for d in 0..dim {
+            for &xi in inp.x[d] {
+                mine[d] = mine[d].min(xi);
+                mine[3 + d] = mine[3 + d].min(-xi);
+            }
+        }
+        mine[6] = -h_local;
+        let active = self.par.as_ref().is_some_and(|p| p.active());
+        let all = match &self.par {
+            Some(p) if active => p.comm.allgather_f64(&mine),
+            _ => mine.to_vec(),
+        };
+        let mut g = [f64::INFINITY; 7];
+        for r in all.chunks(7) {
+            for k in 0..7 {
+                g[k] = g[k].min(r[k]);
+            }
+        }
+        let h_max = -g[6];
+        let (mut lo, mut hi) = ([0.0; 3], [0.0; 3]);
+        for d in 0..dim {
+            if g[d] <= -g[3 + d] {
+                lo[d] = g[d] - h_max;
+                hi[d] = -g[3 + d] + h_max;
+            }
+        }
+        self.eval.grid_frame = Some((lo, hi, h_max));
+        match &mut self.par {
+            Some(p) if active => {
+                let extents: Vec<(f64, f64)> = all.chunks(7).map(|r| (r[0], -r[3])).collect();
+                crate::domain::eval_distributed(
+                    &mut self.eval,
+                    p,
+                    self.store.ids(),
+                    &inp,
+                    &extents,
+                    h_max,
+                    out,
+                );
+            }
+            _ => self.eval.eval(&inp, out),
+        }
         // a summed density (or m/V with an evolved volume) is derived and kept; a density
         // evolved by the continuity equation is state and stays y0
         if self.scene.hydro.density != DensityMethod::Continuity {
@@ -928,6 +1020,9 @@ impl Simulation {
                 }
             }
         }
+        let mut m = [dt_c, dt_f, dt_v];
+        self.reduce_min(&mut m);
+        let [dt_c, dt_f, dt_v] = m;
         if dt_v < dt_c.min(dt_f) {
             (dt_v, "viscosity", (i_v, "density/viscosity"))
         } else if dt_c <= dt_f {
@@ -998,6 +1093,7 @@ impl Simulation {
 
     /// Advance one step, never past `t_stop`. On error the state is left at the last good step.
     pub fn advance(&mut self, t_stop: f64) -> Result<f64> {
+        self.redistribute();
         self.sort();
         let mut ks: Vec<RhsOutput> = vec![RhsOutput::default()];
         self.eval.want_cs = true;
@@ -1101,6 +1197,7 @@ impl Simulation {
         if self.store.has(Field::Kind) {
             self.release_nozzle_particles();
         }
+        self.sorted = false;
         self.t = if dt == remaining { t_stop } else { self.t + dt };
         self.step += 1;
         self.dts.push(dt);
@@ -1189,10 +1286,24 @@ impl Simulation {
                 }
             }
         }
-        (worst / self.scene.time.tolerance, who)
+        let mut w = [worst];
+        self.reduce_max(&mut w);
+        (w[0] / self.scene.time.tolerance, who)
     }
 
     fn check_finite(&self, y: &[Vec<f64>]) -> Result<()> {
+        let bad = self
+            .layout
+            .iter()
+            .enumerate()
+            .any(|(c, _)| y[c].iter().any(|v| !v.is_finite()));
+        if self.any_rank(bad) && !bad {
+            return Err(Error::Other(format!(
+                "step {} at t = {:e}: another rank found a non-finite value (its message names the particle)",
+                self.step + 1,
+                self.t
+            )));
+        }
         for (c, &f) in self.layout.iter().enumerate() {
             if let Some(i) = y[c].iter().position(|v| !v.is_finite()) {
                 let dim = self.dim();
@@ -1235,7 +1346,23 @@ impl Simulation {
             t.energy += m[i] * (0.5 * v2 + u[i]);
             t.energy_scale += m[i] * (0.5 * v2 + u[i].abs());
         }
-        t
+        let mut v = [
+            t.mass,
+            t.momentum[0],
+            t.momentum[1],
+            t.momentum[2],
+            t.momentum_scale,
+            t.energy,
+            t.energy_scale,
+        ];
+        self.reduce_sum(&mut v);
+        Totals {
+            mass: v[0],
+            momentum: [v[1], v[2], v[3]],
+            momentum_scale: v[4],
+            energy: v[5],
+            energy_scale: v[6],
+        }
     }
 
     /// Relative errors of mass, momentum (against Σ m|v| at the start) and energy.
@@ -1287,10 +1414,12 @@ impl Simulation {
             !multi || (fl[i] == k && if k == 0 { 1.0 - frac[i] } else { frac[i] } >= 0.5)
         };
         let x0 = self.scene.domain.min[0];
-        (0..x.len())
+        let mut tip = [(0..x.len())
             .filter(|&i| kind[i] == 0 && mine(i))
             .map(|i| x[i] - x0)
-            .reduce(f64::max)
+            .fold(f64::NEG_INFINITY, f64::max)];
+        self.reduce_max(&mut tip);
+        tip[0].is_finite().then_some(tip[0])
     }
 
     /// Name of the limit that set the last step.

@@ -619,7 +619,7 @@ pub enum LaneChoice {
 }
 
 /// `[run]`
-#[derive(Clone, Debug, Serialize, Deserialize, Default)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Run {
     /// Worker threads; 0 = all cores.
@@ -637,6 +637,27 @@ pub struct Run {
     /// §2.2). 1 (the default) keeps the least pair data; a number ≥ the slab count stores all.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub window_slabs: Option<usize>,
+    /// Decomposed runs (`mpirun`): accepted steps between load-balancing passes, which move
+    /// the slab cuts to equalise the estimated work; 0 balances only at the start. Results do
+    /// not depend on it.
+    #[serde(default = "default_balance_interval")]
+    pub balance_interval: u64,
+}
+
+fn default_balance_interval() -> u64 {
+    20
+}
+
+impl Default for Run {
+    fn default() -> Self {
+        Run {
+            threads: 0,
+            lane: LaneChoice::default(),
+            pair_precision: PairPrecisionChoice::default(),
+            window_slabs: None,
+            balance_interval: default_balance_interval(),
+        }
+    }
 }
 
 /// A parsed, validated scene with the file it came from and its fluids' runnable EOS.

@@ -85,6 +85,21 @@ impl CellGrid {
         pos: impl Fn(usize, usize) -> f64,
         h_max: f64,
     ) {
+        self.build_in(geo, npart, pos, h_max, None);
+    }
+
+    /// As [`CellGrid::build_with`], over the box `frame` = (lower, upper corner) on the
+    /// non-periodic axes when given instead of the points' own bounding box (points outside
+    /// fall into the edge cells). Ranks of a decomposed run share one frame, so they share the
+    /// cells and the neighbour order ([`crate::domain`]).
+    pub fn build_in(
+        &mut self,
+        geo: &Geometry,
+        npart: usize,
+        pos: impl Fn(usize, usize) -> f64,
+        h_max: f64,
+        frame: Option<([f64; 3], [f64; 3])>,
+    ) {
         let dim = geo.dim;
         self.n = [1; 3];
         self.origin = [0.0; 3];
@@ -92,6 +107,11 @@ impl CellGrid {
         for d in 0..dim {
             let (lo, len) = if geo.periodic[d] {
                 (geo.lo[d], geo.length[d])
+            } else if let Some((flo, fhi)) = frame {
+                (
+                    flo[d],
+                    (fhi[d] - flo[d]).max(h_max) * (1.0 + 1e-12) + 1e-300,
+                )
             } else {
                 let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
                 for i in 0..npart {

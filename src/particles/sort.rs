@@ -65,21 +65,24 @@ impl SortGrid {
     }
 }
 
-/// Permutation that orders particles by [`SortGrid::key`], ties by current index (stable).
-pub fn sort_permutation(pos: &[&[f64]], grid: &SortGrid) -> Vec<u32> {
+/// Permutation that orders particles by ([`SortGrid::key`], id), and the keys in the new
+/// order. Ties go by particle id rather than by current index, so the order depends on the
+/// particles alone: the ranks of a decomposed run, each holding part of them, order their
+/// particles as a one-rank run orders the whole set ([`crate::domain`]).
+pub fn sort_permutation(pos: &[&[f64]], ids: &[u64], grid: &SortGrid) -> (Vec<u32>, Vec<u64>) {
     let dim = pos.len();
     let n = pos[0].len();
-    let mut keyed: Vec<(u64, u32)> = (0..n)
+    let mut keyed: Vec<(u64, u64, u32)> = (0..n)
         .map(|i| {
             let mut p = [0.0; 3];
             for d in 0..dim {
                 p[d] = pos[d][i];
             }
-            (grid.key(grid.cell_of(p, dim), dim), i as u32)
+            (grid.key(grid.cell_of(p, dim), dim), ids[i], i as u32)
         })
         .collect();
     keyed.sort_unstable();
-    keyed.into_iter().map(|(_, i)| i).collect()
+    keyed.into_iter().map(|(k, _, i)| (i, k)).unzip()
 }
 
 #[cfg(test)]
@@ -109,7 +112,9 @@ mod tests {
         let ys: Vec<f64> = (0..1000)
             .map(|i| ((i * 104729) % 997) as f64 / 997.0)
             .collect();
-        let perm = sort_permutation(&[&xs, &ys], &grid);
+        let ids: Vec<u64> = (0..1000).rev().collect();
+        let (perm, keys) = sort_permutation(&[&xs, &ys], &ids, &grid);
+        assert!(keys.windows(2).all(|w| w[0] <= w[1]));
         let slabs: Vec<u32> = perm
             .iter()
             .map(|&i| (xs[i as usize] / 0.1) as u32)

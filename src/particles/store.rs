@@ -171,6 +171,50 @@ impl ParticleStore {
             w.copy_from_slice(&tmp);
         }
     }
+    /// Words per particle row (one per registered column): the unit of [`Self::pack_rows`].
+    pub fn row_words(&self) -> usize {
+        self.cols.iter().flatten().count()
+    }
+
+    /// Append particles `idx`, every column (registry order) as raw 64-bit words, row after
+    /// row: what a particle takes with it when it migrates to another rank.
+    pub fn pack_rows(&self, idx: &[usize], out: &mut Vec<u64>) {
+        let cols: Vec<&[u64]> = self.cols.iter().flatten().map(|c| c.words()).collect();
+        out.reserve(idx.len() * cols.len());
+        for &i in idx {
+            out.extend(cols.iter().map(|c| c[i]));
+        }
+    }
+
+    /// Append the rows of [`Self::pack_rows`] (from a store with the same columns).
+    pub fn append_rows(&mut self, words: &[u64]) {
+        let w = self.row_words();
+        if w == 0 || words.is_empty() {
+            return;
+        }
+        let (n0, k) = (self.n, words.len() / w);
+        self.resize(n0 + k);
+        for (c, col) in self.cols.iter_mut().flatten().enumerate() {
+            let dst = &mut col.words_mut()[n0..n0 + k];
+            for (r, d) in dst.iter_mut().enumerate() {
+                *d = words[r * w + c];
+            }
+        }
+    }
+
+    /// Keep only particles `keep` (in that order); the rest are dropped.
+    pub fn retain_rows(&mut self, keep: &[usize]) {
+        let mut tmp = vec![0u64; keep.len()];
+        for c in self.cols.iter_mut().flatten() {
+            let w = c.words_mut();
+            for (t, &p) in tmp.iter_mut().zip(keep) {
+                *t = w[p];
+            }
+            w[..keep.len()].copy_from_slice(&tmp);
+        }
+        self.resize(keep.len());
+    }
+
     /// Bytes held by all columns.
     pub fn bytes(&self) -> usize {
         self.cols.iter().flatten().map(|c| c.bytes()).sum()

@@ -496,6 +496,13 @@ pub struct Evaluator {
     pub precision: PairPrecision,
     /// The last evaluation's ghosts.
     pub ghosts: GhostSet,
+    /// Frame of the cell grid: lower and upper corner on the non-periodic axes and the largest
+    /// support radius, shared by all ranks of a decomposed run (`None`: this evaluation's own
+    /// bounding box and largest support).
+    pub grid_frame: Option<([f64; 3], [f64; 3], f64)>,
+    /// When `Some`, each evaluation fills it with every input particle's pair-segment length
+    /// (neighbours plus SIMD padding): the measured work that load balancing equalises.
+    pub pair_counts: Option<Vec<u32>>,
     /// Particles (real and ghosts) in cell order: what the passes read.
     work: Frame,
     grid: CellGrid,
@@ -515,10 +522,20 @@ impl Evaluator {
             window: 1,
             precision: PairPrecision::F64,
             ghosts: GhostSet::default(),
+            grid_frame: None,
+            pair_counts: None,
             work: Frame::default(),
             grid: CellGrid::default(),
             pools: Pools::default(),
         }
+    }
+
+    /// Neighbour passes chained in one right-hand side: an owned particle's derivatives depend
+    /// on particles up to this many support radii away (summation or fraction pass, viscous
+    /// gradient pass, force pass). The depth of a decomposed run's halo ([`crate::domain`]).
+    pub fn stencil_passes(&self) -> usize {
+        let summation = self.phys.density.needs_summation() || self.phys.multiphase.is_some();
+        1 + summation as usize + self.phys.viscosity.is_some() as usize
     }
 
     /// Bytes held by the evaluator's per-particle buffers (work frame, grid, pair pool).
@@ -554,16 +571,17 @@ impl Evaluator {
         self.bounds.make_ghosts(inp.x, inp.v, h, &mut self.ghosts);
         let g = &self.ghosts;
         let ng = g.len();
-        let h_max = if var_h {
-            inp.h.iter().chain(&g.h).cloned().fold(0.0, f64::max)
-        } else {
-            hc
+        let h_max = match self.grid_frame {
+            Some((_, _, h)) => h,
+            None if var_h => inp.h.iter().chain(&g.h).cloned().fold(0.0, f64::max),
+            None => hc,
         };
-        self.grid.build_with(
+        self.grid.build_in(
             &self.geo,
             n + ng,
             |d, i| if i < n { inp.x[d][i] } else { g.x[d][i - n] },
             h_max,
+            self.grid_frame.map(|(lo, hi, _)| (lo, hi)),
         );
         self.grid.into_cell_order();
         let perm = &self.grid.order;
@@ -863,6 +881,17 @@ impl Evaluator {
                 .flat_map(|(_, b)| b.iter())
                 .map(|b| b.pairs)
                 .sum::<usize>();
+            if let Some(pc) = &mut self.pair_counts {
+                pc.resize(n, 0);
+                for b in built.iter().flat_map(|(_, b)| b.iter()) {
+                    for (li, &i) in b.ids.iter().enumerate() {
+                        let p = perm[i as usize] as usize;
+                        if p < n {
+                            pc[p] = b.offsets[li + 1] - b.offsets[li];
+                        }
+                    }
+                }
+            }
             admit(&built, &mut live_bytes, &mut live_pairs, &mut self.stats);
             // 2. summation pass on the group, then the EOS and the ghosts' copies
             if summation {

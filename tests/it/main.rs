@@ -5,6 +5,8 @@ mod acoustics;
 mod checkpoint;
 mod config_errors;
 mod jet;
+#[cfg(feature = "mpi")]
+mod mpi;
 mod multiphase;
 mod nozzle;
 mod physics;

@@ -1,0 +1,245 @@
+//! Slab decomposition along x for runs on several processes (paper §2.2: the code ran on
+//! workstation clusters and a Cray T3E through MPI).
+//!
+//! Each rank owns the particles whose x lies between two *cuts*; the cuts are weighted quantiles
+//! of the particles' x, placed so every rank carries the same estimated work (see
+//! [`balanced_cuts`]) and moved again every `run.balance_interval` steps.
+//!
+//! **Deep halo, one exchange per right-hand side.** An owned particle's derivatives depend on
+//! the particles within P·H_max in x, where P is the number of chained neighbour passes of the
+//! right-hand side (summation, viscous gradient, forces: [`crate::sweep::Evaluator::stencil_passes`]).
+//! Each rank receives, once per right-hand side, every particle within that depth of its own
+//! particles, evaluates the right-hand side on owned and halo particles together and keeps the
+//! owned results. Halo particles deeper than one pass get wrong intermediate values, but no
+//! owned particle reads them. This trades redundant work in a band of (P−1)·H on each side for
+//! P−1 fewer latency-bound exchanges per right-hand side (the reference design exchanges per
+//! pass).
+//!
+//! **Results independent of the rank count.** The evaluator's sums run over each particle's
+//! neighbours in cell order, ties by input order. Every rank orders its particles (owned and
+//! halo) by the same global key, (slab/Morton key on a grid from the global bounding box, id),
+//! and builds its cell grid over the same global box, so each particle sees the same
+//! neighbours in the same order as in a one-rank run, and every owned result is bit-identical.
+//! Reductions (time step, error norm) are minima and maxima, exact in any order; sums of
+//! totals differ at round-off only, and no state depends on them.
+
+pub mod comm;
+mod simulation;
+
+pub(crate) use simulation::eval_distributed;
+
+#[cfg(feature = "mpi")]
+pub use comm::MpiComm;
+pub use comm::{Comm, SerialComm};
+
+use std::sync::Arc;
+
+/// The ranks this process runs with: MPI_COMM_WORLD when built with the `mpi` feature (a
+/// plain start is a world of one), `None` otherwise.
+pub fn world() -> Option<Arc<dyn Comm>> {
+    #[cfg(feature = "mpi")]
+    {
+        comm::MpiComm::init().map(|c| Arc::new(c) as Arc<dyn Comm>)
+    }
+    #[cfg(not(feature = "mpi"))]
+    {
+        None
+    }
+}
+
+/// Bins of the weight histogram that the cuts are placed on.
+pub const BALANCE_BINS: usize = 8192;
+
+/// Counters of the decomposition, for `summary.json`.
+#[derive(Clone, Debug, Default)]
+pub struct DecompStats {
+    /// Halo particles received, summed over right-hand sides.
+    pub halo_received: u64,
+    /// Halo particles received by the last right-hand side.
+    pub last_halo: usize,
+    /// Particles that migrated away from this rank.
+    pub migrated: u64,
+    /// Load-balancing passes.
+    pub balances: u64,
+    /// Estimated-work imbalance after the last balancing, max/mean − 1.
+    pub balance_imbalance: f64,
+}
+
+/// A rank's part of the decomposition: the communicator, the cuts, and the sort keys of its
+/// particles.
+pub struct Decomp {
+    /// The communicator.
+    pub comm: Arc<dyn Comm>,
+    /// `size + 1` cuts, −∞ first and +∞ last: rank r owns cuts\[r\] ≤ x < cuts\[r+1\].
+    pub cuts: Vec<f64>,
+    /// Steps between load-balancing passes (0: only at the start).
+    pub balance_interval: u64,
+    /// Global sort key of each owned particle (store order), from the last sort.
+    pub keys: Vec<u64>,
+    /// Pair-segment length of each owned particle in the last right-hand side (store order).
+    pub counts: Vec<u32>,
+    /// While the gathered whole state is swapped in on rank 0 (output), collectives are local.
+    pub local_only: bool,
+    /// Counters.
+    pub stats: DecompStats,
+}
+
+impl Decomp {
+    /// A decomposition over `comm` with every rank owning nothing yet.
+    pub fn new(comm: Arc<dyn Comm>, balance_interval: u64) -> Self {
+        let size = comm.size();
+        let mut cuts = vec![f64::NEG_INFINITY; size + 1];
+        cuts[size] = f64::INFINITY;
+        Decomp {
+            comm,
+            cuts,
+            balance_interval,
+            keys: Vec::new(),
+            counts: Vec::new(),
+            local_only: false,
+            stats: DecompStats::default(),
+        }
+    }
+
+    /// True when collectives must talk to other ranks.
+    pub fn active(&self) -> bool {
+        !self.local_only && self.comm.size() > 1
+    }
+
+    /// The rank that owns position x.
+    pub fn owner(&self, x: f64) -> usize {
+        let inner = &self.cuts[1..self.cuts.len() - 1];
+        inner.partition_point(|&c| c <= x)
+    }
+}
+
+/// Cuts (`size + 1`, ±∞ at the ends) that split Σ w over all ranks' particles into `size`
+/// equal parts along x: a histogram of w over [`BALANCE_BINS`] bins of the global x range,
+/// summed over ranks, and the cumulative sum's quantiles, interpolated linearly inside a bin.
+/// Collective over `comm`; every rank gets the same cuts.
+pub fn balanced_cuts(comm: &dyn Comm, size: usize, x: &[f64], w: &[f64]) -> Vec<f64> {
+    let mut cuts = vec![f64::NEG_INFINITY; size + 1];
+    cuts[size] = f64::INFINITY;
+    let mut ext = [f64::INFINITY, f64::INFINITY];
+    for &xi in x {
+        ext[0] = ext[0].min(xi);
+        ext[1] = ext[1].min(-xi);
+    }
+    comm.min_f64(&mut ext);
+    let (lo, hi) = (ext[0], -ext[1]);
+    if size == 1 || !lo.is_finite() || !hi.is_finite() {
+        return cuts;
+    }
+    if hi <= lo {
+        // everything at one x: rank 0 takes it
+        cuts[1..size].fill(hi.max(lo) + 1.0);
+        return cuts;
+    }
+    let width = (hi - lo) / BALANCE_BINS as f64;
+    let mut hist = vec![0.0; BALANCE_BINS];
+    for (&xi, &wi) in x.iter().zip(w) {
+        let b = (((xi - lo) / width) as usize).min(BALANCE_BINS - 1);
+        hist[b] += wi;
+    }
+    comm.sum_f64(&mut hist);
+    let total: f64 = hist.iter().sum();
+    let (mut acc, mut b) = (0.0, 0usize);
+    for r in 1..size {
+        let target = total * r as f64 / size as f64;
+        while b < BALANCE_BINS && acc + hist[b] < target {
+            acc += hist[b];
+            b += 1;
+        }
+        let frac = if b < BALANCE_BINS && hist[b] > 0.0 {
+            ((target - acc) / hist[b]).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        cuts[r] = lo + (b as f64 + frac) * width;
+    }
+    cuts
+}
+
+/// max/mean − 1 of per-rank loads (0 for a single rank or no load).
+pub fn imbalance(loads: &[f64]) -> f64 {
+    let mean = loads.iter().sum::<f64>() / loads.len().max(1) as f64;
+    if mean <= 0.0 {
+        return 0.0;
+    }
+    loads.iter().cloned().fold(0.0, f64::max) / mean - 1.0
+}
+
+/// Which of this rank's particles (positions `x`) each other rank needs as halo: those within
+/// `depth` of the other rank's extent \[lo, hi\] (minimum image when x is periodic with period
+/// `period`). `extents[r]` is rank r's (lo, hi), empty ranks have lo > hi.
+pub fn halo_lists(
+    me: usize,
+    x: &[f64],
+    extents: &[(f64, f64)],
+    depth: f64,
+    period: Option<f64>,
+) -> Vec<Vec<usize>> {
+    let size = extents.len();
+    let mut out = vec![Vec::new(); size];
+    let (mlo, mhi) = extents[me];
+    if mlo > mhi {
+        return out;
+    }
+    let near = |xi: f64, lo: f64, hi: f64| -> bool {
+        let inside = |y: f64| y >= lo - depth && y <= hi + depth;
+        match period {
+            Some(l) => inside(xi) || inside(xi - l) || inside(xi + l),
+            None => inside(xi),
+        }
+    };
+    // only ranks whose widened extent meets this rank's own (any rank when x is periodic)
+    let targets: Vec<usize> = (0..size)
+        .filter(|&r| r != me && extents[r].0 <= extents[r].1)
+        .filter(|&r| {
+            period.is_some() || (extents[r].0 - depth <= mhi && extents[r].1 + depth >= mlo)
+        })
+        .collect();
+    for (i, &xi) in x.iter().enumerate() {
+        for &r in &targets {
+            let (lo, hi) = extents[r];
+            if near(xi, lo, hi) {
+                out[r].push(i);
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cuts_split_the_weight_equally() {
+        // 3 ranks, weight crowded on the left: 900 points in [0, 0.1), 100 in [0.1, 1)
+        let mut x: Vec<f64> = (0..900).map(|i| i as f64 / 9000.0).collect();
+        x.extend((0..100).map(|i| 0.1 + 0.9 * i as f64 / 100.0));
+        let w = vec![1.0; x.len()];
+        let cuts = balanced_cuts(&SerialComm, 3, &x, &w);
+        let mut d = Decomp::new(Arc::new(SerialComm), 0);
+        d.cuts = cuts;
+        let mut count = [0.0; 3];
+        for &xi in &x {
+            count[d.owner(xi)] += 1.0;
+        }
+        assert!(imbalance(&count) < 0.01, "{count:?}");
+        assert_eq!(d.owner(-1e9), 0);
+        assert_eq!(d.owner(1e9), 2);
+    }
+
+    #[test]
+    fn halo_takes_what_is_within_depth_with_periodic_images() {
+        let x = [0.05, 0.3, 0.45];
+        let ext = [(0.0, 0.5), (0.5, 1.0)];
+        let open = halo_lists(0, &x, &ext, 0.1, None);
+        assert_eq!(open[1], vec![2]);
+        let per = halo_lists(0, &x, &ext, 0.1, Some(1.0));
+        assert_eq!(per[1], vec![0, 2]);
+        assert!(per[0].is_empty());
+    }
+}

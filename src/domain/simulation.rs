@@ -1,0 +1,397 @@
+//! The decomposed run: the [`Simulation`] methods that talk to other ranks (reductions,
+//! migration, load balancing, the halo exchange inside a right-hand side, and gathering the
+//! whole state on rank 0 for output). With one rank each is the identity.
+
+use super::{balanced_cuts, halo_lists, imbalance, Comm, Decomp, SerialComm};
+use crate::error::Result;
+use crate::particles::{Field, ParticleStore};
+use crate::sim::Simulation;
+use crate::sweep::{Evaluator, RhsInput, RhsOutput};
+use std::sync::Arc;
+
+impl Simulation {
+    fn active_comm(&self) -> Option<&dyn Comm> {
+        self.par
+            .as_ref()
+            .filter(|p| p.active())
+            .map(|p| p.comm.as_ref())
+    }
+
+    /// Element-wise minimum over ranks (collective in a decomposed run).
+    pub fn reduce_min(&self, v: &mut [f64]) {
+        if let Some(c) = self.active_comm() {
+            c.min_f64(v);
+        }
+    }
+    /// Element-wise maximum over ranks.
+    pub fn reduce_max(&self, v: &mut [f64]) {
+        if let Some(c) = self.active_comm() {
+            c.max_f64(v);
+        }
+    }
+    /// Element-wise sum over ranks (folded in rank order: the same bits on every rank).
+    pub fn reduce_sum(&self, v: &mut [f64]) {
+        if let Some(c) = self.active_comm() {
+            c.sum_f64(v);
+        }
+    }
+    /// True on every rank when `flag` is true on any.
+    pub fn any_rank(&self, flag: bool) -> bool {
+        match self.active_comm() {
+            Some(c) => c.any(flag),
+            None => flag,
+        }
+    }
+    /// Rank 0's `flag`, on every rank (decisions that depend on a clock, e.g. wall-time
+    /// checkpoints, must be taken once).
+    pub fn rank0_says(&self, flag: bool) -> bool {
+        match self.active_comm() {
+            Some(c) => c.allgather_f64(&[if flag { 1.0 } else { 0.0 }])[0] > 0.0,
+            None => flag,
+        }
+    }
+    /// This process's rank and the rank count.
+    pub fn rank_size(&self) -> (usize, usize) {
+        self.par
+            .as_ref()
+            .map(|p| (p.comm.rank(), p.comm.size()))
+            .unwrap_or((0, 1))
+    }
+    /// True on the rank that writes output (rank 0).
+    pub fn is_root(&self) -> bool {
+        self.rank_size().0 == 0
+    }
+
+    /// Join the ranks of `comm`. Every rank has set up (or loaded) the whole state; each keeps
+    /// the particles of its slab, with cuts balanced on the estimated work. No communication.
+    pub fn attach(&mut self, comm: Arc<dyn Comm>, balance_interval: u64) {
+        let size = comm.size();
+        let mut dc = Decomp::new(comm, balance_interval);
+        dc.local_only = true;
+        self.par = Some(dc);
+        if size > 1 {
+            // one right-hand side of the whole state measures every particle's pair count; the
+            // derived columns it writes are put back, so the run continues exactly as on one rank
+            self.sort();
+            let saved = self.store.clone();
+            let stats = self.eval.stats.clone();
+            self.eval.pair_counts = Some(Vec::new());
+            let mut out = RhsOutput::default();
+            self.rhs(None, &mut out);
+            self.store = saved;
+            self.eval.stats = stats;
+            let w = self.work_weights();
+            let cuts = balanced_cuts(&SerialComm, size, self.store.get(Field::X), &w);
+            let dc = self.par.as_mut().expect("attached");
+            dc.cuts = cuts;
+            let me = dc.comm.rank();
+            let x = self.store.get(Field::X);
+            let keep: Vec<usize> = (0..x.len()).filter(|&i| dc.owner(x[i]) == me).collect();
+            let keys: Vec<u64> = keep.iter().map(|&i| dc.keys[i]).collect();
+            dc.keys = keys;
+            let mut load = vec![0.0; size];
+            for (&xi, &wi) in x.iter().zip(&w) {
+                load[dc.owner(xi)] += wi;
+            }
+            dc.stats.balance_imbalance = imbalance(&load);
+            self.store.retain_rows(&keep);
+            // the loss of `keep`'s complement is a subsequence: still in sort order
+        }
+        if let Some(dc) = &mut self.par {
+            dc.local_only = false;
+        }
+    }
+
+    /// Work per particle (store order): its pair-segment length in the last right-hand side
+    /// plus a fixed per-particle cost; particles added since (nozzle releases) get the mean.
+    /// Without a measurement, the particles in its sort cell (one support radius wide), which
+    /// is proportional to its neighbour count at constant H (needs fresh sort keys).
+    fn work_weights(&self) -> Vec<f64> {
+        /// Per-particle work outside the pair loops, in pair-entry units.
+        const OVERHEAD: f64 = 4.0;
+        let dc = self.par.as_ref().expect("attached");
+        let n = self.store.len();
+        let counts: &[u32] = if dc.active() {
+            &dc.counts
+        } else {
+            self.eval.pair_counts.as_deref().unwrap_or(&[])
+        };
+        if !counts.is_empty() && counts.len() <= n {
+            let mean = counts.iter().map(|&c| c as f64).sum::<f64>() / counts.len() as f64;
+            return (0..n)
+                .map(|i| counts.get(i).map(|&c| c as f64).unwrap_or(mean) + OVERHEAD)
+                .collect();
+        }
+        let keys = &dc.keys;
+        let mut w = vec![0.0; keys.len()];
+        let mut a = 0;
+        while a < keys.len() {
+            let mut b = a;
+            while b < keys.len() && keys[b] == keys[a] {
+                b += 1;
+            }
+            w[a..b].fill((b - a) as f64);
+            a = b;
+        }
+        w
+    }
+
+    /// Start of a step in a decomposed run: move the cuts when balancing is due, then send
+    /// every particle outside this rank's slab to its owner (with all its columns).
+    pub(crate) fn redistribute(&mut self) {
+        let Some(dc) = self.par.as_ref().filter(|p| p.active()) else {
+            return;
+        };
+        let every = dc.balance_interval;
+        if every > 0 && self.step > 0 && self.step.is_multiple_of(every) {
+            if dc.counts.is_empty() {
+                self.sort();
+            }
+            let w = self.work_weights();
+            let dc = self.par.as_ref().expect("attached");
+            let size = dc.comm.size();
+            let cuts = balanced_cuts(dc.comm.as_ref(), size, self.store.get(Field::X), &w);
+            let dc = self.par.as_mut().expect("attached");
+            dc.cuts = cuts;
+            let mut load = vec![0.0; size];
+            for (&x, &wi) in self.store.get(Field::X).iter().zip(&w) {
+                load[dc.owner(x)] += wi;
+            }
+            dc.comm.sum_f64(&mut load);
+            dc.stats.balances += 1;
+            dc.stats.balance_imbalance = imbalance(&load);
+        }
+        let dc = self.par.as_mut().expect("attached");
+        let (me, size) = (dc.comm.rank(), dc.comm.size());
+        let x = self.store.get(Field::X);
+        let mut lists = vec![Vec::new(); size];
+        let mut keep = Vec::with_capacity(x.len());
+        for (i, &xi) in x.iter().enumerate() {
+            let r = dc.owner(xi);
+            if r == me {
+                keep.push(i);
+            } else {
+                lists[r].push(i);
+            }
+        }
+        dc.stats.migrated += (x.len() - keep.len()) as u64;
+        let send: Vec<Vec<u64>> = lists
+            .iter()
+            .map(|l| {
+                let mut b = Vec::new();
+                self.store.pack_rows(l, &mut b);
+                b
+            })
+            .collect();
+        let recv = dc.comm.alltoallv_u64(send);
+        if keep.len() != self.store.len() {
+            self.store.retain_rows(&keep);
+        }
+        for r in &recv {
+            self.store.append_rows(r);
+        }
+        self.sorted = false;
+    }
+
+    /// Run `f` on the whole state: in a decomposed run rank 0 gathers every particle (in id
+    /// order) and the summed counters, runs `f` with collectives made local, and gets
+    /// `Some`; the other ranks get `None`. Collective.
+    pub fn gathered<R>(&mut self, f: impl FnOnce(&Simulation) -> Result<R>) -> Result<Option<R>> {
+        let Some(dc) = self.par.as_ref().filter(|p| p.active()) else {
+            return f(self).map(Some);
+        };
+        let comm = dc.comm.clone();
+        let mut send = vec![Vec::new(); comm.size()];
+        let all: Vec<usize> = (0..self.store.len()).collect();
+        self.store.pack_rows(&all, &mut send[0]);
+        let recv = comm.alltoallv_u64(send);
+        let mut sc = [self.injected_mass];
+        comm.sum_f64(&mut sc);
+        let mut nid = [self.next_id as f64];
+        comm.max_f64(&mut nid);
+        if comm.rank() != 0 {
+            return Ok(None);
+        }
+        let mut whole = ParticleStore::new(0, &self.store.fields());
+        for r in &recv {
+            whole.append_rows(r);
+        }
+        let ids = whole.ids();
+        let mut perm: Vec<u32> = (0..whole.len() as u32).collect();
+        perm.sort_by_key(|&i| ids[i as usize]);
+        whole.permute(&perm);
+        std::mem::swap(&mut self.store, &mut whole);
+        let saved = (self.injected_mass, self.next_id, self.sorted);
+        self.injected_mass = sc[0];
+        self.next_id = nid[0] as u64;
+        self.par.as_mut().expect("attached").local_only = true;
+        let res = f(self);
+        self.par.as_mut().expect("attached").local_only = false;
+        std::mem::swap(&mut self.store, &mut whole);
+        (self.injected_mass, self.next_id, self.sorted) = saved;
+        res.map(Some)
+    }
+}
+
+/// Evaluate the right-hand side of this rank's particles `inp` (store order, keys in
+/// `dc.keys`): receive the halo, order owned and halo particles by (key, id), evaluate all of
+/// them and keep the owned results in `out`. `extents` are all ranks' x ranges for this
+/// evaluation, `h_max` the largest support of all ranks. Collective.
+pub(crate) fn eval_distributed(
+    eval: &mut Evaluator,
+    dc: &mut Decomp,
+    ids: &[u64],
+    inp: &RhsInput,
+    extents: &[(f64, f64)],
+    h_max: f64,
+    out: &mut RhsOutput,
+) {
+    let dim = eval.phys.dim;
+    let n = inp.m.len();
+    let depth = eval.stencil_passes() as f64 * h_max * (1.0 + 1e-9);
+    let period = eval.geo.periodic[0].then_some(eval.geo.length[0]);
+    let lists = halo_lists(dc.comm.rank(), inp.x[0], extents, depth, period);
+    let (multi, var_h, extra) = (!inp.fluid.is_empty(), !inp.h.is_empty(), inp.extra);
+    // row: key, id, x, v, u, m, [fluid], [h], [extra]
+    let words = 4 + 2 * dim + multi as usize + var_h as usize + extra.is_some() as usize;
+    let send: Vec<Vec<u64>> = lists
+        .iter()
+        .map(|l| {
+            let mut b = Vec::with_capacity(l.len() * words);
+            for &i in l {
+                b.push(dc.keys[i]);
+                b.push(ids[i]);
+                b.extend((0..dim).map(|d| inp.x[d][i].to_bits()));
+                b.extend((0..dim).map(|d| inp.v[d][i].to_bits()));
+                b.push(inp.u[i].to_bits());
+                b.push(inp.m[i].to_bits());
+                if multi {
+                    b.push(inp.fluid[i]);
+                }
+                if var_h {
+                    b.push(inp.h[i].to_bits());
+                }
+                if let Some(e) = extra {
+                    b.push(e[i].to_bits());
+                }
+            }
+            b
+        })
+        .collect();
+    let halo: Vec<u64> = dc.comm.alltoallv_u64(send).concat();
+    let nh = halo.len() / words;
+    dc.stats.halo_received += nh as u64;
+    dc.stats.last_halo = nh;
+    if eval.pair_counts.is_none() {
+        eval.pair_counts = Some(Vec::new());
+    }
+    let mut order: Vec<(u64, u64, u32)> = (0..n).map(|i| (dc.keys[i], ids[i], i as u32)).collect();
+    order.extend((0..nh).map(|k| (halo[k * words], halo[k * words + 1], (n + k) as u32)));
+    order.sort_unstable();
+    // column c of particle s (owned s < n, else halo row s − n), as f64 bits
+    let word = |s: usize, c: usize| -> u64 {
+        if s >= n {
+            return halo[(s - n) * words + c];
+        }
+        match c {
+            _ if c >= 2 && c < 2 + dim => inp.x[c - 2][s].to_bits(),
+            _ if c >= 2 + dim && c < 2 + 2 * dim => inp.v[c - 2 - dim][s].to_bits(),
+            _ if c == 2 + 2 * dim => inp.u[s].to_bits(),
+            _ if c == 3 + 2 * dim => inp.m[s].to_bits(),
+            _ => {
+                let mut k = 4 + 2 * dim;
+                if multi {
+                    if c == k {
+                        return inp.fluid[s];
+                    }
+                    k += 1;
+                }
+                if var_h {
+                    if c == k {
+                        return inp.h[s].to_bits();
+                    }
+                    k += 1;
+                }
+                debug_assert_eq!(c, k);
+                extra.map(|e| e[s].to_bits()).unwrap_or(0)
+            }
+        }
+    };
+    let column = |c: usize| -> Vec<f64> {
+        order
+            .iter()
+            .map(|&(_, _, s)| f64::from_bits(word(s as usize, c)))
+            .collect()
+    };
+    let xs: Vec<Vec<f64>> = (0..dim).map(|d| column(2 + d)).collect();
+    let vs: Vec<Vec<f64>> = (0..dim).map(|d| column(2 + dim + d)).collect();
+    let u = column(2 + 2 * dim);
+    let m = column(3 + 2 * dim);
+    let mut k = 4 + 2 * dim;
+    let fluid: Vec<u64> = if multi {
+        k += 1;
+        order
+            .iter()
+            .map(|&(_, _, s)| word(s as usize, k - 1))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let h: Vec<f64> = if var_h {
+        k += 1;
+        column(k - 1)
+    } else {
+        Vec::new()
+    };
+    let ex: Option<Vec<f64>> = extra.map(|_| column(k));
+    let empty: &[f64] = &[];
+    let mut x = [empty; 3];
+    let mut v = [empty; 3];
+    for d in 0..dim {
+        x[d] = &xs[d];
+        v[d] = &vs[d];
+    }
+    let local = RhsInput {
+        x,
+        v,
+        u: &u,
+        m: &m,
+        fluid: &fluid,
+        h: &h,
+        extra: ex.as_deref(),
+    };
+    let mut owned_at = vec![0usize; n];
+    for (k, &(_, _, s)) in order.iter().enumerate() {
+        if (s as usize) < n {
+            owned_at[s as usize] = k;
+        }
+    }
+    if order.is_empty() {
+        *out = RhsOutput::default();
+        dc.counts.clear();
+        return;
+    }
+    eval.eval(&local, out);
+    if let Some(pc) = &eval.pair_counts {
+        dc.counts = owned_at.iter().map(|&k| pc[k]).collect();
+    }
+    let pick = |c: &mut Vec<f64>| {
+        if !c.is_empty() {
+            *c = owned_at.iter().map(|&k| c[k]).collect();
+        }
+    };
+    for a in out.a.iter_mut() {
+        pick(a);
+    }
+    for c in [
+        &mut out.du,
+        &mut out.dextra,
+        &mut out.rho,
+        &mut out.cs,
+        &mut out.mu_max,
+        &mut out.p,
+        &mut out.frac,
+    ] {
+        pick(c);
+    }
+}

@@ -1,0 +1,186 @@
+//! Decomposed runs through the system's MPI (`cargo test --release --features mpi`, needs
+//! `mpirun`): results independent of the rank count, migration without loss, load balancing.
+//! Each test launches `mpirun -n N jetsph run …` as a subprocess (MPI initialises once per
+//! process) and checks the world size the run reports. This machine has 2 cores, and MPICH
+//! busy-waits, so 3 ranks are oversubscribed and slow: the scenes are small and short.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("jetsph_mpi_{}_{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// Run `scene` on `ranks` ranks (0: plain serial start, no mpirun) with `sets`; returns the
+/// output folder.
+fn run(scene: &str, ranks: usize, tag: &str, sets: &[&str]) -> PathBuf {
+    let out = out_dir(&format!("{tag}_{ranks}"));
+    let bin = env!("CARGO_BIN_EXE_jetsph");
+    let mut cmd = if ranks == 0 {
+        Command::new(bin)
+    } else {
+        let mut c = Command::new("mpirun");
+        c.args(["-n", &ranks.to_string(), bin]);
+        c
+    };
+    cmd.current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["run", scene, "--quiet", "--threads", "1", "--out"])
+        .arg(&out);
+    for s in sets {
+        cmd.args(["--set", s]);
+    }
+    let o = cmd.output().expect("start mpirun (is MPICH installed?)");
+    assert!(
+        o.status.success(),
+        "{scene} on {ranks} rank(s) failed: {}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
+
+fn summary(dir: &Path) -> Value {
+    let t = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
+    serde_json::from_str(&t).expect("summary json")
+}
+
+fn bytes(dir: &Path) -> Vec<u8> {
+    std::fs::read(dir.join("final.csv")).expect("final.csv")
+}
+
+/// Ids of final.csv, checked unique.
+fn ids(dir: &Path) -> Vec<u64> {
+    let text = String::from_utf8(bytes(dir)).unwrap();
+    let mut ids: Vec<u64> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    let n = ids.len();
+    ids.sort_unstable();
+    ids.dedup();
+    assert_eq!(ids.len(), n, "duplicated particle ids in {}", dir.display());
+    ids
+}
+
+/// The scene on 1, 2 and 3 ranks gives final.csv byte for byte as the serial start, the same
+/// particles, and totals that agree to round-off; returns the 3-rank summary.
+fn rank_independent(scene: &str, tag: &str, sets: &[&str]) -> Value {
+    let serial = run(scene, 0, tag, sets);
+    let (ref_bytes, ref_ids, ref_sum) = (bytes(&serial), ids(&serial), summary(&serial));
+    assert_eq!(ref_sum["ranks"], 1);
+    let mut last = Value::Null;
+    for ranks in 1..=3 {
+        let d = run(scene, ranks, tag, sets);
+        let s = summary(&d);
+        assert_eq!(s["ranks"].as_u64(), Some(ranks as u64), "world size");
+        assert_eq!(
+            ids(&d),
+            ref_ids,
+            "{scene}: particles lost or added on {ranks} ranks"
+        );
+        assert!(
+            bytes(&d) == ref_bytes,
+            "{scene}: final.csv on {ranks} ranks differs from the serial run"
+        );
+        assert_eq!(s["steps"], ref_sum["steps"]);
+        let parts: u64 = s["particles_per_rank"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p.as_u64().unwrap())
+            .sum();
+        assert_eq!(parts, ref_sum["particles"].as_u64().unwrap());
+        // totals are sums over ranks, equal to the serial ones up to the order of summation:
+        // the relative conservation errors agree to round-off, the injected mass relatively
+        for k in ["mass_error", "energy_error"] {
+            let (a, b) = (s[k].as_f64().unwrap(), ref_sum[k].as_f64().unwrap());
+            assert!(
+                (a - b).abs() <= 1e-12,
+                "{scene} {k}: {a:e} on {ranks} ranks, {b:e} serial"
+            );
+        }
+        let (a, b) = (
+            s["injected_mass"].as_f64().unwrap(),
+            ref_sum["injected_mass"].as_f64().unwrap(),
+        );
+        assert!(
+            (a - b).abs() <= 1e-12 * b.abs(),
+            "injected mass {a:e} vs {b:e}"
+        );
+        println!(
+            "{scene}: {ranks} rank(s) bit-identical; particles per rank {}, comm wait {:.2}, migrated {}",
+            s["particles_per_rank"], s["comm_wait_fraction"].as_f64().unwrap(), s["migrated"]
+        );
+        let _ = std::fs::remove_dir_all(&d);
+        last = s;
+    }
+    let _ = std::fs::remove_dir_all(&serial);
+    last
+}
+
+#[test]
+fn sod_is_bit_identical_on_1_2_3_ranks() {
+    rank_independent("configs/sod.toml", "sod", &["time.t_end=0.04"]);
+}
+
+#[test]
+fn diesel_jet_is_bit_identical_on_1_2_3_ranks() {
+    // a small Diesel jet: two fluids, nozzle injection (at rank 0), walls, symmetry axis
+    let s = rank_independent(
+        "configs/diesel_quick.toml",
+        "jet",
+        &[
+            "regions.0.spacing=2.5e-5",
+            "time.t_end=0.2e-6",
+            "output.snapshot_interval=0.1e-6",
+            "output.picture=false",
+            "run.balance_interval=5",
+        ],
+    );
+    assert!(s["injected_mass"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn particles_cross_several_slab_cuts_without_loss() {
+    // the flow carries every particle more than once around the periodic box: across every cut
+    let s = rank_independent("tests/data/mpi/advect_2d.toml", "advect", &[]);
+    let n = s["particles"].as_u64().unwrap();
+    let migrated = s["migrated"].as_u64().unwrap();
+    assert!(
+        migrated >= 2 * n,
+        "each particle should migrate at least twice on 3 ranks: {migrated} migrations of {n}"
+    );
+}
+
+#[test]
+fn load_balancing_equalises_crowded_work() {
+    let d = run("tests/data/mpi/crowd_2d.toml", 3, "crowd", &[]);
+    let s = summary(&d);
+    assert_eq!(s["ranks"], 3);
+    // the scene is a real test: slabs of equal length would leave rank 0 most of the particles
+    let text = std::fs::read_to_string(d.join("final.csv")).unwrap();
+    let xs: Vec<f64> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    let mut equal_len = [0.0f64; 3];
+    for &x in &xs {
+        equal_len[((x * 3.0) as usize).min(2)] += 1.0;
+    }
+    let mean = xs.len() as f64 / 3.0;
+    let naive = equal_len.iter().cloned().fold(0.0, f64::max) / mean - 1.0;
+    assert!(naive > 0.5, "equal-length slabs: imbalance {naive:.2}");
+    let measured = s["imbalance"].as_f64().unwrap();
+    println!(
+        "crowded scene on 3 ranks: pair imbalance {measured:.3} after balancing (equal-length slabs: {naive:.2} in particles), pairs per rank {}",
+        s["pairs_per_rank"]
+    );
+    assert!(s["balances"].as_u64().unwrap() >= 1);
+    assert!(measured <= 0.10, "imbalance {measured:.3} > 10 %");
+    let _ = std::fs::remove_dir_all(&d);
+}
