@@ -162,11 +162,15 @@ pub fn main() -> i32 {
                 Err(e) => return report(e),
             };
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.scene.scene.name));
+            let comm = match crate::domain::world() {
+                Ok(c) => c,
+                Err(e) => return report(e),
+            };
             let opts = RunOptions {
                 out: out.clone(),
                 threads,
                 progress: !quiet,
-                comm: crate::domain::world(),
+                comm,
             };
             run_and_report(&opts, || run(&loaded, &opts))
         }
@@ -193,11 +197,15 @@ pub fn main() -> i32 {
                     .map(|p| p.to_path_buf())
                     .unwrap_or_else(|| PathBuf::from("."))
             });
+            let comm = match crate::domain::world() {
+                Ok(c) => c,
+                Err(e) => return report(e),
+            };
             let opts = RunOptions {
                 out: out.clone(),
                 threads,
                 progress: !quiet,
-                comm: crate::domain::world(),
+                comm,
             };
             if !quiet {
                 eprintln!(

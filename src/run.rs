@@ -254,8 +254,17 @@ fn run_inner(
     while sim.t < t_end && sim.step < max_steps {
         let t_stop = next_out.min(t_end);
         if let Err(e) = sim.advance(t_stop) {
-            // keep the last good state for inspection (every rank fails the same step)
-            let msg = format!("{e}\n");
+            // keep the last good state for inspection (every rank fails the same step); the
+            // failure note has every rank's message (the one holding the particle names it)
+            let msgs = sim.gather_text(&e.to_string()).unwrap_or_default();
+            let msg = if msgs.len() > 1 {
+                msgs.iter()
+                    .enumerate()
+                    .map(|(r, m)| format!("rank {r}: {m}\n"))
+                    .collect()
+            } else {
+                format!("{e}\n")
+            };
             let _ = sim.gathered(|s| {
                 let _ = io::write_csv(&out.join("last_good.csv"), s);
                 let _ = io::write_snapshot_vtu(&out.join("last_good.vtu"), s);

@@ -1020,15 +1020,19 @@ impl Simulation {
                 }
             }
         }
-        let mut m = [dt_c, dt_f, dt_v];
+        // over all ranks; the particle that set a limit is named only where it lives
+        // (usize::MAX elsewhere)
+        let local = [dt_c, dt_f, dt_v];
+        let mut m = local;
         self.reduce_min(&mut m);
         let [dt_c, dt_f, dt_v] = m;
+        let here = |k: usize, i: usize| if local[k] == m[k] { i } else { usize::MAX };
         if dt_v < dt_c.min(dt_f) {
-            (dt_v, "viscosity", (i_v, "density/viscosity"))
+            (dt_v, "viscosity", (here(2, i_v), "density/viscosity"))
         } else if dt_c <= dt_f {
-            (dt_c, "cfl", (i_c, "signal speed"))
+            (dt_c, "cfl", (here(0, i_c), "signal speed"))
         } else {
-            (dt_f, "force", (i_f, "acceleration"))
+            (dt_f, "force", (here(1, i_f), "acceleration"))
         }
     }
 
@@ -1126,6 +1130,15 @@ impl Simulation {
         let mut saved: Vec<Vec<Vec<f64>>> = vec![Vec::new(); stages];
         loop {
             if (dt.is_nan() || dt < self.scene.time.dt_min) && remaining > self.scene.time.dt_min {
+                if culprit.0 >= self.store.len() {
+                    return Err(Error::Other(format!(
+                        "step {} at t = {:e}: the step collapsed to {dt:e} s (< time.dt_min = {:e}, limit: {}); the rank holding the particle that set it names it",
+                        self.step + 1,
+                        self.t,
+                        self.scene.time.dt_min,
+                        self.last_limiter
+                    )));
+                }
                 return Err(Error::StepCollapse {
                     dt,
                     dt_min: self.scene.time.dt_min,
@@ -1288,6 +1301,9 @@ impl Simulation {
         }
         let mut w = [worst];
         self.reduce_max(&mut w);
+        if w[0] != worst {
+            who.0 = usize::MAX; // the worst particle lives on another rank
+        }
         (w[0] / self.scene.time.tolerance, who)
     }
 

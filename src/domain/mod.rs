@@ -35,16 +35,31 @@ pub use comm::{Comm, SerialComm};
 use std::sync::Arc;
 
 /// The ranks this process runs with: MPI_COMM_WORLD when built with the `mpi` feature (a
-/// plain start is a world of one), `None` otherwise.
-pub fn world() -> Option<Arc<dyn Comm>> {
+/// plain start is a world of one), `None` otherwise. A build without the feature started by
+/// an MPI launcher as one of several ranks is an error: the ranks would each run the whole
+/// scene into the same files.
+pub fn world() -> crate::Result<Option<Arc<dyn Comm>>> {
     #[cfg(feature = "mpi")]
     {
-        comm::MpiComm::init().map(|c| Arc::new(c) as Arc<dyn Comm>)
+        Ok(comm::MpiComm::init().map(|c| Arc::new(c) as Arc<dyn Comm>))
     }
     #[cfg(not(feature = "mpi"))]
     {
-        None
+        match launcher_ranks() {
+            Some(n) if n > 1 => Err(crate::Error::Other(format!(
+                "started as one of {n} MPI ranks, but this jetsph was built without MPI: build it with `cargo build --release --features mpi`"
+            ))),
+            _ => Ok(None),
+        }
     }
+}
+
+/// The rank count an MPI launcher announces in the environment (MPICH/Hydra `PMI_SIZE`,
+/// Open MPI `OMPI_COMM_WORLD_SIZE`), if any.
+pub fn launcher_ranks() -> Option<usize> {
+    ["PMI_SIZE", "OMPI_COMM_WORLD_SIZE"]
+        .iter()
+        .find_map(|k| std::env::var(k).ok()?.parse().ok())
 }
 
 /// Bins of the weight histogram that the cuts are placed on.

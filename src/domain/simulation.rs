@@ -193,6 +193,34 @@ impl Simulation {
         self.sorted = false;
     }
 
+    /// Every rank's `text` on rank 0 (rank order); `None` elsewhere. Collective.
+    pub fn gather_text(&self, text: &str) -> Option<Vec<String>> {
+        let Some(c) = self.active_comm() else {
+            return Some(vec![text.to_string()]);
+        };
+        let mut words: Vec<u64> = vec![text.len() as u64];
+        words.extend(text.as_bytes().chunks(8).map(|ch| {
+            let mut b = [0u8; 8];
+            b[..ch.len()].copy_from_slice(ch);
+            u64::from_le_bytes(b)
+        }));
+        let mut send = vec![Vec::new(); c.size()];
+        send[0] = words;
+        let recv = c.alltoallv_u64(send);
+        if c.rank() != 0 {
+            return None;
+        }
+        Some(
+            recv.iter()
+                .map(|w| {
+                    let len = w.first().copied().unwrap_or(0) as usize;
+                    let bytes: Vec<u8> = w.iter().skip(1).flat_map(|x| x.to_le_bytes()).collect();
+                    String::from_utf8_lossy(&bytes[..len.min(bytes.len())]).into_owned()
+                })
+                .collect(),
+        )
+    }
+
     /// Run `f` on the whole state: in a decomposed run rank 0 gathers every particle (in id
     /// order) and the summed counters, runs `f` with collectives made local, and gets
     /// `Some`; the other ranks get `None`. Collective.

@@ -184,3 +184,42 @@ fn load_balancing_equalises_crowded_work() {
     assert!(measured <= 0.10, "imbalance {measured:.3} > 10 %");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn checkpoint_of_2_ranks_resumes_on_3_ranks_bit_identically() {
+    // a checkpoint holds the whole state (gathered on rank 0), so any rank count resumes it
+    let full = run("tests/data/mpi/advect_2d.toml", 0, "ck_full", &[]);
+    let first = run(
+        "tests/data/mpi/advect_2d.toml",
+        2,
+        "ck_a",
+        &["time.max_steps=30"],
+    );
+    let ck = first.join("checkpoints/ckpt_0000000030.jsph");
+    assert!(ck.exists(), "no checkpoint at step 30");
+    let out = out_dir("ck_b");
+    let o = Command::new("mpirun")
+        .args(["-n", "3", env!("CARGO_BIN_EXE_jetsph"), "resume"])
+        .arg(&ck)
+        .args([
+            "--quiet",
+            "--threads",
+            "1",
+            "--set",
+            "time.max_steps=1000000",
+            "--out",
+        ])
+        .arg(&out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(summary(&out)["ranks"], 3);
+    assert!(
+        bytes(&out) == bytes(&full),
+        "resumed on 3 ranks from a 2-rank checkpoint: final.csv differs from the uninterrupted run"
+    );
+    for d in [full, first, out] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
