@@ -223,3 +223,43 @@ fn checkpoint_of_2_ranks_resumes_on_3_ranks_bit_identically() {
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+#[test]
+fn three_d_walls_and_viscous_two_fluid_are_bit_identical_on_2_ranks() {
+    // 3-D with walls, variable H and the continuity equation; and the three-pass right-hand side
+    // (summation, viscous gradient, forces) of two viscous fluids: the deepest halo
+    let cases: [(&str, &[&str]); 2] = [
+        (
+            "configs/box_3d.toml",
+            &[
+                "regions.0.particles=[16,16,16]",
+                "time.max_steps=20",
+                "domain.boundary=[\"wall\",\"wall\",\"wall\"]",
+                "kernel.smoothing=\"variable\"",
+                "hydro.density=\"continuity\"",
+                "output.vtu=false",
+                "output.picture=false",
+            ],
+        ),
+        (
+            "configs/box_2d_viscous2.toml",
+            &[
+                "time.max_steps=10",
+                "output.vtu=false",
+                "output.picture=false",
+            ],
+        ),
+    ];
+    for (k, (scene, sets)) in cases.iter().enumerate() {
+        let a = run(scene, 0, &format!("c{k}"), sets);
+        let b = run(scene, 2, &format!("c{k}"), sets);
+        assert_eq!(summary(&b)["ranks"], 2);
+        assert!(
+            bytes(&a) == bytes(&b),
+            "{scene}: 2 ranks differ from serial"
+        );
+        for d in [a, b] {
+            let _ = std::fs::remove_dir_all(d);
+        }
+    }
+}
