@@ -83,6 +83,16 @@ pub struct Axes {
     /// `time.cfl`.
     #[serde(default)]
     pub cfl: Vec<f64>,
+    /// `[resolution, neighbours]` pairs run as one more series (for every kernel, integrator,
+    /// precision and CFL of the other axes) in which the neighbour count grows with the
+    /// resolution: the paper's §2 point that SPH converges only when the smoothing length
+    /// falls *and* the number of interacting particles N grows. At a fixed N the error keeps a
+    /// discretisation part that does not fall with resolution; along such a diagonal (e.g.
+    /// N ∝ (particles per length)^{d/2}, so H ∝ Δx^{1/2}) both parts vanish. Its order is
+    /// fitted along particles per length as the axis `diagonal`. A pair that is already a
+    /// point of the resolution × neighbours grid is run once.
+    #[serde(default)]
+    pub diagonal: Vec<[f64; 2]>,
 }
 
 /// What is measured at the end time.
@@ -167,7 +177,8 @@ pub struct Bounds {
     /// Every run's error must be at most this.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_error: Option<f64>,
-    /// Per axis name (`resolution`, `neighbours`, `cfl`): [lo, hi] for every fitted order.
+    /// Per axis name (`resolution`, `neighbours`, `cfl`, `diagonal`): [lo, hi] for every
+    /// fitted order.
     #[serde(default)]
     pub order: BTreeMap<String, [f64; 2]>,
     /// Only series whose label contains this text are held to `order` (e.g. `"nb 4,"`: the
@@ -246,8 +257,12 @@ impl Combo {
     }
 }
 
-/// All combinations of `axes`, resolution varying fastest (so a series is contiguous).
+/// All combinations of `axes`, resolution varying fastest (so a series is contiguous), then
+/// the `diagonal` pairs not already in the grid. With only `diagonal` given (no resolution or
+/// neighbours axis) the grid is left out.
 pub fn combinations(axes: &Axes) -> Vec<Combo> {
+    let grid =
+        !(axes.resolution.is_empty() && axes.neighbours.is_empty() && !axes.diagonal.is_empty());
     fn opt<T: Clone>(v: &[T]) -> Vec<Option<T>> {
         if v.is_empty() {
             vec![None]
@@ -260,7 +275,7 @@ pub fn combinations(axes: &Axes) -> Vec<Combo> {
         for pp in opt(&axes.pair_precision) {
             for integ in opt(&axes.integrator) {
                 for kernel in opt(&axes.kernel) {
-                    for nb in opt(&axes.neighbours) {
+                    for nb in opt(&axes.neighbours).into_iter().filter(|_| grid) {
                         for res in opt(&axes.resolution) {
                             out.push(Combo {
                                 resolution: res,
@@ -270,6 +285,27 @@ pub fn combinations(axes: &Axes) -> Vec<Combo> {
                                 pair_precision: pp,
                                 cfl,
                             });
+                        }
+                    }
+                    for &[res, nb] in &axes.diagonal {
+                        let c = Combo {
+                            resolution: Some(res),
+                            neighbours: Some(nb),
+                            kernel,
+                            integrator: integ,
+                            pair_precision: pp,
+                            cfl,
+                        };
+                        let same = |o: &Combo| {
+                            o.resolution == c.resolution
+                                && o.neighbours == c.neighbours
+                                && o.kernel == c.kernel
+                                && o.integrator == c.integrator
+                                && o.pair_precision == c.pair_precision
+                                && o.cfl == c.cfl
+                        };
+                        if !out.iter().any(same) {
+                            out.push(c);
                         }
                     }
                 }
@@ -368,6 +404,17 @@ pub fn load(path: &Path) -> Result<StudyFile> {
                 );
             }
         }
+        if let Some((i, v)) = axes
+            .diagonal
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !v.iter().all(|x| x.is_finite() && *x > 0.0))
+        {
+            return bad(
+                &format!("{sec}.diagonal[{i}]"),
+                format!("needs [resolution, neighbours], both positive, got {v:?}"),
+            );
+        }
     }
     if let Some(m) = st.bounds.max_error {
         if !(m.is_finite() && m > 0.0) {
@@ -375,10 +422,10 @@ pub fn load(path: &Path) -> Result<StudyFile> {
         }
     }
     for (axis, r) in &st.bounds.order {
-        if !["resolution", "neighbours", "cfl"].contains(&axis.as_str()) {
+        if !["resolution", "neighbours", "cfl", "diagonal"].contains(&axis.as_str()) {
             return bad(
                 &format!("bounds.order.{axis}"),
-                "unknown axis; choices: resolution, neighbours, cfl".into(),
+                "unknown axis; choices: resolution, neighbours, cfl, diagonal".into(),
             );
         }
         if r[0].partial_cmp(&r[1]).is_none_or(|o| o.is_gt()) {
@@ -807,8 +854,10 @@ pub fn mark_pareto(rows: &mut [Row]) {
     }
 }
 
-/// Fit the order of every numeric axis over every series along it.
-pub fn fit_orders(rows: &[Row]) -> Vec<Order> {
+/// Fit the order of every numeric axis over every series along it, and along the `diagonal`
+/// pairs (resolution and neighbours rising together; x = particles per length) for each
+/// kernel, integrator, precision and CFL.
+pub fn fit_orders(rows: &[Row], diagonal: &[[f64; 2]]) -> Vec<Order> {
     type Key = fn(&Row) -> String;
     type X = fn(&Row) -> f64;
     let axes: [(&str, X, Key); 3] = [
@@ -855,6 +904,37 @@ pub fn fit_orders(rows: &[Row]) -> Vec<Order> {
                     points: pts.len(),
                 });
             }
+        }
+    }
+    let mut groups: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+    let on = |r: &Row| {
+        diagonal
+            .iter()
+            .any(|&[res, nb]| r.resolution == res && r.neighbours == nb)
+    };
+    let pairs = diagonal
+        .iter()
+        .map(|[r, n]| format!("{r}:{n}"))
+        .collect::<Vec<_>>()
+        .join(" ");
+    for r in rows.iter().filter(|r| on(r)) {
+        let key = format!(
+            "{}, nb rising (resolution:nb {pairs}), {}, {}, cfl {}",
+            r.kernel, r.integrator, r.pair_precision, r.cfl
+        );
+        groups.entry(key).or_default().push((r.per_length, r.error));
+    }
+    for (series, pts) in groups {
+        if pts.len() < 2 {
+            continue;
+        }
+        if let Some(s) = log_slope(&pts) {
+            out.push(Order {
+                axis: "diagonal".into(),
+                series,
+                order: -s,
+                points: pts.len(),
+            });
         }
     }
     out
@@ -1002,7 +1082,7 @@ pub fn run_study(study_path: &Path, opts: &StudyOptions) -> Result<Report> {
         b.finish_and_clear();
     }
     mark_pareto(&mut rows);
-    let orders = fit_orders(&rows);
+    let orders = fit_orders(&rows, &axes.diagonal);
     let failures = check_bounds(&st.bounds, &rows, &orders, &label);
     let report = Report {
         name: st.study.name.clone(),
@@ -1027,6 +1107,7 @@ fn merge(base: &Axes, quick: &Axes) -> Axes {
         integrator: pick(&base.integrator, &quick.integrator),
         pair_precision: pick(&base.pair_precision, &quick.pair_precision),
         cfl: pick(&base.cfl, &quick.cfl),
+        diagonal: pick(&base.diagonal, &quick.diagonal),
     }
 }
 
@@ -1128,7 +1209,7 @@ pub fn markdown(report: &Report, quick: bool) -> String {
             s.push('\n');
         }
     }
-    s.push_str("\n## Fitted convergence orders (e ∝ x^−p; x = particles per length, neighbours, 1/CFL)\n\n| axis | series | p | points |\n|---|---|---|---|\n");
+    s.push_str("\n## Fitted convergence orders (e ∝ x^−p; x = particles per length, neighbours, 1/CFL; diagonal: particles per length with the neighbours rising)\n\n| axis | series | p | points |\n|---|---|---|---|\n");
     for o in &report.orders {
         let _ = writeln!(
             s,
@@ -1254,6 +1335,66 @@ mod tests {
         assert_eq!(o[1].1, "kernel.neighbours=8");
     }
 
+    /// Diagonal pairs join the grid once (a pair already in the grid is not run twice), and
+    /// with no grid axes only the pairs run.
+    #[test]
+    fn diagonal_pairs_are_added_once() {
+        let axes = Axes {
+            resolution: vec![1.0, 2.0],
+            neighbours: vec![20.0],
+            diagonal: vec![[1.0, 20.0], [2.0, 40.0], [4.0, 80.0]],
+            ..Default::default()
+        };
+        let c = combinations(&axes);
+        let pairs: Vec<(Option<f64>, Option<f64>)> =
+            c.iter().map(|c| (c.resolution, c.neighbours)).collect();
+        assert_eq!(
+            pairs,
+            [
+                (Some(1.0), Some(20.0)),
+                (Some(2.0), Some(20.0)),
+                (Some(2.0), Some(40.0)),
+                (Some(4.0), Some(80.0))
+            ]
+        );
+        let only = Axes {
+            diagonal: vec![[1.0, 20.0], [2.0, 40.0]],
+            kernel: vec![KernelKind::CubicSpline, KernelKind::WendlandC4],
+            ..Default::default()
+        };
+        assert_eq!(combinations(&only).len(), 4);
+    }
+
+    /// The diagonal order is fitted over the pair rows only (x = particles per length), one
+    /// per kernel; the fixed-neighbour series beside it keep their own orders.
+    #[test]
+    fn diagonal_order_is_fitted_over_the_pairs() {
+        let mut rows = Vec::new();
+        for (res, nb, e) in [
+            (1.0, 20.0, 1e-2),
+            (4.0, 20.0, 9e-3),
+            (4.0, 40.0, 2.5e-3),
+            (16.0, 80.0, 6.25e-4),
+        ] {
+            let mut r = row(&format!("k, nb {nb}"), 1.0, e);
+            r.resolution = res;
+            r.neighbours = nb;
+            r.per_length = 10.0 * f64::sqrt(res);
+            rows.push(r);
+        }
+        let diag = [[1.0, 20.0], [4.0, 40.0], [16.0, 80.0]];
+        let orders = fit_orders(&rows, &diag);
+        let d: Vec<&Order> = orders.iter().filter(|o| o.axis == "diagonal").collect();
+        assert_eq!(d.len(), 1, "{orders:?}");
+        assert_eq!(d[0].points, 3);
+        assert!((d[0].order - 2.0).abs() < 1e-12, "{}", d[0].order);
+        assert!(d[0].series.contains("nb rising"), "{}", d[0].series);
+        let r: Vec<&Order> = orders.iter().filter(|o| o.axis == "resolution").collect();
+        assert_eq!(r.len(), 1);
+        assert!((r[0].order - (1e-2f64.ln() - 9e-3f64.ln()) / 2f64.ln()).abs() < 1e-12);
+        assert!(fit_orders(&rows, &[]).iter().all(|o| o.axis != "diagonal"));
+    }
+
     #[test]
     fn order_bounds_fail_outside_the_range() {
         let mut rows: Vec<Row> = [(100.0, 1e-2), (200.0, 5e-3), (400.0, 2.5e-3)]
@@ -1265,7 +1406,7 @@ mod tests {
                 r
             })
             .collect();
-        let orders = fit_orders(&rows);
+        let orders = fit_orders(&rows, &[]);
         let res: Vec<&Order> = orders.iter().filter(|o| o.axis == "resolution").collect();
         assert_eq!(res.len(), 1);
         assert!((res[0].order - 1.0).abs() < 1e-12);

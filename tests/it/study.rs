@@ -95,6 +95,7 @@ fn bad_study_files_name_the_file_and_key() {
             "[bounds]\norder = { steps = [0, 1] }\n",
             "bounds.order.steps",
         ),
+        ("[axes]\ndiagonal = [[1, -2]]\n", "axes.diagonal[0]"),
     ];
     for (k, (extra, key)) in cases.iter().enumerate() {
         let f = dir.join(format!("bad{k}.toml"));
