@@ -233,6 +233,13 @@ mod tests {
         assert!((c.xi0 - 1.004).abs() < 1e-3, "cylindrical xi0 {}", c.xi0);
         let s = Sedov::new(3, 1.4).unwrap();
         assert!((s.xi0 - 1.033).abs() < 1e-3, "spherical xi0 {}", s.xi0);
+        // spherical γ = 5/3: ξ₀ = 1.15167, the value of the supernova-remnant literature
+        let s = Sedov::new(3, 5.0 / 3.0).unwrap();
+        assert!(
+            (s.xi0 - 1.15167).abs() < 5e-4,
+            "spherical 5/3 xi0 {}",
+            s.xi0
+        );
     }
 
     /// The profiles keep the shock values at λ = 1, empty the centre (R → 0), and the

@@ -218,6 +218,18 @@ fn smooth_flow_quick_studies_measure_their_errors() {
     assert!(out.contains("bounds: all hold"), "{out}");
 }
 
+/// The 3-D Sedov study's quick form (one octant of 20³ particles behind mirror walls, the
+/// full blast of 40³): the shock radius is found and within 3 % of the similarity solution
+/// r_s = 1.0328 (E t²/ρ₀)^{1/5} (measured 1.8 %; the shock lags), and not exactly on it.
+#[test]
+fn sedov_3d_quick_study_measures_the_shock_radius() {
+    let (out, e) = quick_errors("configs/studies/sedov_3d.toml", "study_sedov_3d");
+    assert_eq!(e.len(), 1, "{out}");
+    assert!(e[0] > 0.0 && e[0] <= 0.03, "shock radius error {e:?}");
+    assert!(out.contains("| 8000 |"), "{out}");
+    assert!(out.contains("bounds: all hold"), "{out}");
+}
+
 /// The shock-tube studies' quick forms: Toro test 3 (pressure ratio 1e5) and the water–air
 /// tube against the two-material stiffened-gas solution; L1(ρ) falls between the two
 /// resolutions and the studies' own bounds (error, order in [0.5, 1.5]) hold.
