@@ -195,22 +195,40 @@ fn quick_errors(study: &str, name: &str) -> (String, Vec<f64>) {
     (stdout, errs)
 }
 
-/// The smooth-flow studies' quick forms: Taylor–Green decay rate within 5 % of 4νk² (two
-/// resolutions, the convergence order printed), Gresho–Chan L1(v_phi) at t = 1 below 0.1 (a
-/// tenth of the peak velocity), the acoustic wave's L1(ρ) after one period below A/10. Each error
-/// is positive (a measure that is not identically zero).
+/// The printed order of `label` along `axis` (the line `convergence order of LABEL in AXIS: P
+/// (...)`), for the series whose description contains `series`.
+fn printed_order(stdout: &str, label: &str, axis: &str, series: &str) -> f64 {
+    let head = format!("convergence order of {label} in {axis}: ");
+    stdout
+        .lines()
+        .find(|l| l.starts_with(&head) && l.contains(series))
+        .and_then(|l| l[head.len()..].split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no `{head}` line for {series}:\n{stdout}"))
+}
+
+/// The smooth-flow studies' quick forms. Taylor–Green and Gresho–Chan run their diagonal, the
+/// neighbour count rising with resolution (30² at 80, 45² at 120, 60² at 160): the decay-rate
+/// error and L1(v_phi) fall at every step and the fitted order along the diagonal lies in
+/// [0.5, 1.5] (measured 0.68 and 0.70; at a fixed 40 neighbours neither converges, orders
+/// −0.8 and 0.1). The acoustic wave's L1(ρ) after one period stays below A/10 and falls. Each
+/// error is positive (a measure that is not identically zero).
 #[test]
 fn smooth_flow_quick_studies_measure_their_errors() {
     let (out, tg) = quick_errors("configs/studies/taylor_green_2d.toml", "study_tg");
-    assert_eq!(tg.len(), 2, "{out}");
+    assert_eq!(tg.len(), 3, "{out}");
     assert!(tg.iter().all(|&e| e > 0.0 && e < 0.05), "{tg:?}");
-    assert!(
-        out.contains("convergence order of |rate/4nu k^2 - 1| in resolution"),
-        "{out}"
-    );
+    assert!(tg[2] < tg[1] && tg[1] < tg[0], "decay-rate errors {tg:?}");
+    let p = printed_order(&out, "|rate/4nu k^2 - 1|", "diagonal", "nb rising");
+    assert!((0.5..=1.5).contains(&p), "Taylor-Green diagonal order {p}");
+    assert!(out.contains("bounds: all hold"), "{out}");
     let (out, gr) = quick_errors("configs/studies/gresho_2d.toml", "study_gresho");
-    assert_eq!(gr.len(), 1, "{out}");
-    assert!(gr[0] > 1e-3 && gr[0] < 0.1, "L1(v_phi) {gr:?}");
+    assert_eq!(gr.len(), 3, "{out}");
+    assert!(gr.iter().all(|&e| e > 1e-3 && e < 0.1), "L1(v_phi) {gr:?}");
+    assert!(gr[2] < gr[1] && gr[1] < gr[0], "L1(v_phi) {gr:?}");
+    let p = printed_order(&out, "L1(v_phi)", "diagonal", "nb rising");
+    assert!((0.5..=1.5).contains(&p), "Gresho diagonal order {p}");
+    assert!(out.contains("bounds: all hold"), "{out}");
     let (out, ac) = quick_errors("configs/studies/acoustic_1d.toml", "study_acoustic");
     assert_eq!(ac.len(), 3, "{out}");
     assert!(ac.iter().all(|&e| e > 0.0 && e < 1e-5), "L1(rho) {ac:?}");
