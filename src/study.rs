@@ -10,6 +10,9 @@
 //! front of (wall time, error) marked), together with the convergence order fitted per numeric
 //! axis: the least-squares slope p of ln e = c − p ln x, with x = particles per unit length,
 //! neighbours, or 1/CFL (so p > 0 always means "the error falls as the setting is refined").
+//! A `diagonal` axis adds (resolution, neighbours) pairs that refine both at once — the
+//! paper's §2: a convergence study in SPH varies the smoothing length and the number of
+//! interacting particles — and the order along them is fitted against particles per length.
 //!
 //! `[bounds]` in the study file states what a run must achieve (the largest error of any
 //! combination, the range of each fitted order); `jetsph study` checks them after writing the
