@@ -61,6 +61,26 @@ pub enum Error {
         /// Ids of the particles within its support (last good state).
         neighbours: Vec<u64>,
     },
+    /// An evolved density or volume (continuity, evolved volume) became zero or negative: the
+    /// particle's support H = η (m/ρ)^(1/d) and pressure are undefined; the last good state is
+    /// kept.
+    #[error("non-positive {field} = {value:e} of particle id {id} at position {position:?}, t = {time:e} (step {step}); neighbours within the support (ids): {}; the last good state is kept", crate::diagnose::id_list(neighbours))]
+    NonPositive {
+        /// Column name.
+        field: String,
+        /// The value the step produced.
+        value: f64,
+        /// Particle id.
+        id: u64,
+        /// Particle position (last good state).
+        position: Vec<f64>,
+        /// Simulated time of the last good state.
+        time: f64,
+        /// Step number being attempted.
+        step: u64,
+        /// Ids of the particles within its support (last good state).
+        neighbours: Vec<u64>,
+    },
     /// The adaptive step fell below the floor `dt_min`.
     #[error("time step collapsed: dt = {dt:e} < dt_min = {dt_min:e} at t = {time:e} (step {step}), limited by {limiter}: {field} of particle id {id} at position {position:?}; neighbours within the support (ids): {}", crate::diagnose::id_list(neighbours))]
     StepCollapse {

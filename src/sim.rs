@@ -1205,6 +1205,21 @@ impl Simulation {
                     neighbours: self.neighbour_ids(i),
                 });
             }
+            // an evolved density or volume must stay positive (H and p follow from it)
+            if matches!(f, Field::Rho | Field::Vol) {
+                if let Some(i) = y[c].iter().position(|&v| v <= 0.0) {
+                    let dim = self.dim();
+                    return Err(Error::NonPositive {
+                        field: f.name().to_string(),
+                        value: y[c][i],
+                        id: self.store.ids()[i],
+                        position: (0..dim).map(|d| self.store.get(Field::pos(d))[i]).collect(),
+                        time: self.t,
+                        step: self.step + 1,
+                        neighbours: self.neighbour_ids(i),
+                    });
+                }
+            }
         }
         Ok(())
     }
