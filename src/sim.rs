@@ -384,6 +384,7 @@ impl Simulation {
             eos,
             density: s.hydro.density,
             av: s.hydro.artificial_viscosity,
+            density_diffusion: s.hydro.density_diffusion.map(|d| d.delta),
             smoothing: s.kernel.smoothing,
             eta,
             h_const: None,

@@ -331,6 +331,23 @@ fn default_av_eps() -> f64 {
     0.01
 }
 
+/// Density diffusion in the continuity equation (δ-SPH; Molteni & Colagrossi 2009, eq. 8, in
+/// the form of Antuono et al. 2010 without their renormalised-gradient correction):
+/// dρ_i/dt += 2δ Σ_j h_ij c̄_ij (ρ_i − ρ_j) F_ij V_j, i.e. δ h c ∇²ρ by Brookshaw's (1985)
+/// two-point Laplacian, with h_ij = H_ij/2, c̄_ij the pair's mean sound speed and
+/// ∇_iW_ij = F_ij (x_i − x_j). Needs `density = "continuity"`.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DensityDiffusion {
+    /// δ (0.1 in Molteni & Colagrossi 2009 and Antuono et al. 2010).
+    #[serde(default = "default_delta")]
+    pub delta: f64,
+}
+
+fn default_delta() -> f64 {
+    0.1
+}
+
 /// What each fluid's EOS is evaluated on in a multi-fluid scene (paper §1.3, after Ott 1999).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -364,6 +381,10 @@ pub struct Hydro {
     /// Artificial viscosity; absent = off (the paper's default).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub artificial_viscosity: Option<ArtificialViscosity>,
+    /// Density diffusion in the continuity equation (δ-SPH, Molteni & Colagrossi 2009);
+    /// absent = off. `density = "continuity"` only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density_diffusion: Option<DensityDiffusion>,
     /// How the divergence of the viscous stress is discretised (viscous scenes only).
     #[serde(default)]
     pub viscous_operator: ViscousOperator,

@@ -124,6 +124,15 @@ pub fn validate(s: &Scene) -> Check {
         }
         positive("hydro.artificial_viscosity.epsilon", av.epsilon)?;
     }
+    if let Some(dd) = &s.hydro.density_diffusion {
+        positive("hydro.density_diffusion.delta", dd.delta)?;
+        if s.hydro.density != super::DensityMethod::Continuity {
+            return err(
+                "hydro.density_diffusion",
+                "density diffusion is a term of the continuity equation: it needs density = \"continuity\"",
+            );
+        }
+    }
     if s.fluids.is_empty() {
         return err("fluids", "at least one [[fluids]] entry is needed");
     }

@@ -14,6 +14,10 @@
 //!     μ_ij = h_ij v_ij·dx / (r² + ε h_ij²) for v_ij·dx < 0, else 0;
 //!     Π_ij = (−α c̄_ij μ_ij + β μ_ij²)/ρ̄_ij, adding −Σ_j m_j Π_ij ∇_iW_ij to dv_i/dt and
 //!     ½ Σ_j m_j Π_ij v_ij·∇_iW_ij to du_i/dt.
+//!   - density diffusion (δ-SPH; Molteni & Colagrossi 2009, eq. 8; Antuono et al. 2010 without
+//!     the renormalised gradient), continuity only: dρ_i/dt += 2δ Σ_j h_ij c̄_ij (ρ_i − ρ_j) F_ij V_j
+//!     (δ h c ∇²ρ by Brookshaw's two-point Laplacian, h_ij = H_ij/2, c̄_ij = (c_i + c_j)/2). It
+//!     reads only ρ and c_s of the pair, which the state gives: no extra neighbour pass.
 //!   - physical viscosity (paper §3.4, Flebbe et al. 1994), after a velocity-gradient pass
 //!     G_i = Σ_j V_j (v_j − v_i) ⊗ ∇_iW_ij: dv_i/dt += (1/ρ_i) Σ_j V_j (T_i + T_j)·∇_iW_ij, with
 //!     T = S (the nested operator: two first derivatives) or, by default, T = S − ηG plus the
@@ -80,6 +84,9 @@ pub struct Physics {
     pub density: DensityMethod,
     /// Artificial viscosity (None = off, no AV arithmetic runs).
     pub av: Option<ArtificialViscosity>,
+    /// δ of the density-diffusion term in the continuity equation (Molteni & Colagrossi 2009;
+    /// None = off, no diffusion arithmetic runs).
+    pub density_diffusion: Option<f64>,
     /// Constant or variable support.
     pub smoothing: Smoothing,
     /// η = H/Δx for variable smoothing (H_i = η (m_i/ρ_i)^(1/d)).
@@ -111,6 +118,10 @@ impl Physics {
             (false, true) => "force+viscous_stress",
             (true, true) => "force+artificial_viscosity+viscous_stress",
         });
+        if self.density_diffusion.is_some() {
+            // a term of the force pass's continuity equation, not a pass of its own
+            p.push("density_diffusion(in force)");
+        }
         p
     }
     /// Support radius from density for variable smoothing.
@@ -127,7 +138,8 @@ impl Physics {
 }
 
 /// Per-particle data the passes read, for real particles and ghosts. Columns a scene does not
-/// need are empty: `h` with a constant support, `rho` and `cs` without artificial viscosity,
+/// need are empty: `h` with a constant support, `rho` and `cs` without artificial viscosity
+/// or density diffusion,
 /// `u` in the sweep's working copy (the EOS reads the state).
 #[derive(Clone, Debug, Default)]
 pub struct Frame {
@@ -432,6 +444,8 @@ fn force_pass_d<L: Lane, T: PairReal, const AV: bool, const VISC: bool, const D:
         Some(av) => (av.alpha, av.beta, av.epsilon),
         None => (0.0, 0.0, 0.0),
     };
+    let dd = phys.density_diffusion.is_some() && phys.density == DensityMethod::Continuity;
+    let two_delta = 2.0 * phys.density_diffusion.unwrap_or(0.0);
     for li in 0..nb {
         let i = blk.ids[li] as usize;
         let (s, e) = (blk.offsets[li] as usize, blk.offsets[li + 1] as usize);
@@ -452,6 +466,16 @@ fn force_pass_d<L: Lane, T: PairReal, const AV: bool, const VISC: bool, const D:
         let mut acc_a = [L::splat(0.0); 3];
         let mut acc_u = L::splat(0.0);
         let mut acc_div = L::splat(0.0);
+        let mut acc_dd = L::splat(0.0);
+        let (rho_dd, cs_dd, h_dd) = if dd {
+            (
+                L::splat(frame.rho[i]),
+                L::splat(frame.cs[i]),
+                L::splat(phys.h_const.unwrap_or_else(|| frame.h[i])),
+            )
+        } else {
+            (L::splat(0.0), L::splat(0.0), L::splat(0.0))
+        };
         let mut mu_max = L::splat(0.0);
         // viscous stress of i, and the viscous momentum / heating sums
         let ns = dim * dim;
@@ -538,6 +562,16 @@ fn force_pass_d<L: Lane, T: PairReal, const AV: bool, const VISC: bool, const D:
             }
             acc_u = tf.mul_add(vdotx, acc_u);
             acc_div = (vj * f).mul_add(vdotx, acc_div);
+            if dd {
+                // Molteni & Colagrossi (2009): h_ij c̄_ij (ρ_i − ρ_j) F_ij V_j
+                let hij = match phys.h_const {
+                    Some(h) => L::splat(0.5 * h),
+                    None => L::splat(0.25) * (h_dd + L::gather(&frame.h, jj)),
+                };
+                let cbar = L::splat(0.5) * (cs_dd + L::gather(&frame.cs, jj));
+                let drho = rho_dd - L::gather(&frame.rho, jj);
+                acc_dd = (vj * f * hij * cbar).mul_add(drho, acc_dd);
+            }
             k += L::N;
         }
         let inv_rho = 1.0 / rhoi;
@@ -550,6 +584,7 @@ fn force_pass_d<L: Lane, T: PairReal, const AV: bool, const VISC: bool, const D:
         out.du.push(0.5 * (acc_u.hsum() - acc_vu.hsum()) * inv_rho);
         let div = acc_div.hsum();
         out.dstate.push(match phys.density {
+            DensityMethod::Continuity if dd => rhoi * div + two_delta * acc_dd.hsum(),
             DensityMethod::Continuity => rhoi * div,
             DensityMethod::VolumeEvolved => -frame.vol[i] * div,
             _ => 0.0,

@@ -282,6 +282,7 @@ pub fn evaluate(
     out.dstate = vec![0.0; n];
     for i in 0..n {
         let mut div = 0.0;
+        let mut diffusion = 0.0;
         for j in 0..nall {
             if i == j {
                 continue;
@@ -333,9 +334,16 @@ pub fn evaluate(
                 }
             }
             div += vj * vdotx * f;
+            if phys.density_diffusion.is_some() {
+                // Molteni & Colagrossi (2009): 2δ h_ij c̄_ij (ρ_i − ρ_j) F_ij V_j
+                let cbar = 0.5 * (frame.cs[i] + frame.cs[j]);
+                diffusion += 0.5 * hij * cbar * (frame.rho[i] - frame.rho[j]) * f * vj;
+            }
         }
         out.dstate[i] = match phys.density {
-            DensityMethod::Continuity => frame.rho[i] * div,
+            DensityMethod::Continuity => {
+                frame.rho[i] * div + 2.0 * phys.density_diffusion.unwrap_or(0.0) * diffusion
+            }
             DensityMethod::VolumeEvolved => -frame.vol[i] * div,
             _ => 0.0,
         };

@@ -640,9 +640,11 @@ impl Evaluator {
             c.clear();
             c.resize(nall, 0.0);
         }
+        // ρ and c_s of every particle: artificial viscosity and density diffusion read them
+        let pair_rho_cs = av || self.phys.density_diffusion.is_some();
         for c in [&mut w.rho, &mut w.cs] {
             c.clear();
-            if av {
+            if pair_rho_cs {
                 c.resize(nall, 0.0);
             }
         }
@@ -666,7 +668,7 @@ impl Evaluator {
                 let (pr, cs) = self.phys.eos.p_cs(rho, inp.u[o]);
                 w.vol[k] = vol;
                 w.p[k] = pr;
-                if av {
+                if pair_rho_cs {
                     w.rho[k] = rho;
                     w.cs[k] = cs;
                 }

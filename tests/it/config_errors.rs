@@ -86,6 +86,11 @@ const CASES: &[(&str, &str, Via)] = &[
     ("region_max_outside_domain.toml", "regions[0].max", Check),
     ("periodic_axis_too_short.toml", "domain.boundary[0]", Check),
     (
+        "density_diffusion_without_continuity.toml",
+        "hydro.density_diffusion",
+        CheckAndRun,
+    ),
+    (
         "periodic_axis_too_short_neighbours.toml",
         "domain.boundary[0]",
         CheckAndRun,

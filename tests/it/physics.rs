@@ -18,6 +18,19 @@ fn scene(
     smoothing: &str,
     n: usize,
 ) -> LoadedScene {
+    scene_set(dim, boundary, density, av, smoothing, n, &[])
+}
+
+/// [`scene`] with `--set` overrides.
+fn scene_set(
+    dim: usize,
+    boundary: &str,
+    density: &str,
+    av: bool,
+    smoothing: &str,
+    n: usize,
+    set: &[String],
+) -> LoadedScene {
     let v = |x: f64| vec![format!("{x}"); dim].join(", ");
     let b = vec![format!("\"{boundary}\""); dim].join(", ");
     let parts = vec![format!("{n}"); dim].join(", ");
@@ -60,7 +73,7 @@ t_end = 1.0
         lo = v(0.0),
         hi = v(1.0),
     );
-    load_str(&text, Path::new("test.toml"), &[]).expect("valid test scene")
+    load_str(&text, Path::new("test.toml"), set).expect("valid test scene")
 }
 
 /// Displace particles randomly (deterministic) so the lattice is irregular, and vary u.
@@ -198,6 +211,78 @@ fn sweep_matches_reference_per_field() {
                 dim,
                 1e-6,
                 1e-5,
+            );
+        }
+    }
+}
+
+/// The density-diffusion term of the continuity equation (δ-SPH, Molteni & Colagrossi 2009) in
+/// the sweep (every lane, windows, f64 and f32 pairs) against the O(N²) reference, with and
+/// without artificial viscosity, constant and variable support, walls and periodic axes; and
+/// the term is not negligible in the test state (the jiggled densities differ by 5 %), so the
+/// comparison sees it: dρ/dt changes by more than 1 % of its largest value when it is on.
+#[test]
+fn density_diffusion_sweep_matches_reference() {
+    let cases = [
+        (1, "wall", true, "variable", 60),
+        (2, "wall", false, "variable", 16),
+        (2, "periodic", true, "constant", 16),
+        (3, "wall", false, "constant", 8),
+    ];
+    let dd = vec!["hydro.density_diffusion = { delta = 0.1 }".to_string()];
+    for (dim, b, av, sm, n) in cases {
+        let l = scene_set(dim, b, "continuity", av, sm, n, &dd);
+        let plain = scene(dim, b, "continuity", av, sm, n);
+        let mut off = Simulation::new(&plain).unwrap();
+        jiggle(&mut off, 0.3 / n as f64);
+        let mut out_off = RhsOutput::default();
+        off.rhs(None, &mut out_off);
+        for (lane, window, prec) in [
+            (LaneKind::Scalar, 1, PairPrecision::F64),
+            (LaneKind::F64x4, 1, PairPrecision::F64),
+            (LaneKind::F64x4, 8, PairPrecision::F64),
+            (LaneKind::F64x8, 2, PairPrecision::F64),
+            (LaneKind::F64x4, 1, PairPrecision::F32),
+        ] {
+            let mut sim = Simulation::new(&l).unwrap();
+            jiggle(&mut sim, 0.3 / n as f64);
+            sim.eval.lane = lane;
+            sim.eval.window = window;
+            sim.eval.precision = prec;
+            let mut out = RhsOutput::default();
+            sim.rhs(None, &mut out);
+            let (mut frame, ghost_of) = reference_frame(&sim);
+            let r = reference::evaluate(
+                &sim.eval.phys,
+                &sim.eval.geo,
+                &mut frame,
+                &ghost_of,
+                &sim.eval.ghosts.sign,
+                &sim.eval.ghosts.vsign,
+            );
+            let tag = format!(
+                "{dim}-D {b} continuity+diffusion av={av} {sm} {lane:?} window {window} {prec:?}"
+            );
+            let (tr, t) = match prec {
+                PairPrecision::F64 => (1e-13, 1e-11),
+                PairPrecision::F32 => (1e-6, 1e-5),
+            };
+            check_against_reference(&tag, &out, sim.store.get(Field::Rho), &r, dim, tr, t);
+            let change = max_rel(&out_off.dextra, &out.dextra);
+            assert!(
+                change > 1e-2,
+                "{tag}: the diffusion term changes dρ/dt by only {change:e}"
+            );
+            // it diffuses: the term's rate is anti-correlated with ρ − ρ̄, so Σ (ρ − ρ̄)²
+            // decreases under it
+            let rho = sim.store.get(Field::Rho);
+            let mean = rho.iter().sum::<f64>() / rho.len() as f64;
+            let variance_rate: f64 = (0..rho.len())
+                .map(|i| (rho[i] - mean) * (out.dextra[i] - out_off.dextra[i]))
+                .sum();
+            assert!(
+                variance_rate < 0.0,
+                "{tag}: d/dt Σ(ρ − ρ̄)² = {variance_rate:e} from the diffusion term"
             );
         }
     }
