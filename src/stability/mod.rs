@@ -87,6 +87,10 @@ pub struct Variant {
     pub set: Vec<String>,
     /// Expected outcome.
     pub expect: Expect,
+    /// Part of `jetsph stability --quick` (default true; a variant whose outcome needs the
+    /// full horizon, longer than the case's `quick_set` allows, sets false).
+    #[serde(default = "yes")]
+    pub quick: bool,
 }
 
 /// Validate a `[stability]` section: (dotted key, reason) on failure.
@@ -459,6 +463,9 @@ pub fn run_suite(opts: &Options) -> Result<Vec<Row>> {
         let mut runs: Vec<(String, Vec<String>, Expect)> =
             vec![("as written".to_string(), base.clone(), spec.expect)];
         for v in &spec.variants {
+            if opts.quick && !v.quick {
+                continue;
+            }
             let mut o = base.clone();
             o.extend(v.set.iter().cloned());
             runs.push((v.name.clone(), o, v.expect));

@@ -182,6 +182,12 @@ fn quick_suite_meets_expected_outcomes() {
         ("long_periodic", "ssp_rk3", "stable"),
         ("interface_water_air", "as written", "stable"),
         ("diesel_jet_800", "as written", "stable"),
+        ("mass_ratio_rest", "as written", "unstable"),
+        (
+            "mass_ratio_rest",
+            "to t = 1: continuity + artificial viscosity",
+            "stable",
+        ),
     ] {
         let r = row(case, variant);
         assert_eq!(r[3], outcome, "{case} [{variant}]: {r:?}");
@@ -193,6 +199,11 @@ fn quick_suite_meets_expected_outcomes() {
         .contains("particle id"));
     assert!(md.contains("| toro3 | no artificial viscosity |"), "{md}");
     assert!(!csv.contains("NaN"), "{csv}");
+    // a variant marked quick = false is left out of --quick
+    assert!(
+        !csv.contains("mass_ratio_rest,to t = 1: continuity,"),
+        "{csv}"
+    );
 }
 
 /// A case marked stable that is not makes the command exit 5.
