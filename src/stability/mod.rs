@@ -6,8 +6,9 @@
 //!
 //! A case is a scene file under `configs/stability/` with a `[stability]` section
 //! ([`CaseSpec`]). A run is **stable** when it reaches its end time (or `time.max_steps`)
-//! without a non-finite value or a step collapse ([`crate::Error::NonFinite`],
-//! [`crate::Error::StepCollapse`]), with the mass, momentum and energy errors within the
+//! without a non-finite value, a non-positive evolved density or volume, or a step collapse
+//! ([`crate::Error::NonFinite`], [`crate::Error::NonPositive`], [`crate::Error::StepCollapse`]),
+//! with the mass, momentum and energy errors within the
 //! case's bounds, no particle outside the domain, and, where the case bounds it, no particle
 //! further than `max_penetration` support radii from every particle of its own fluid (a
 //! particle that crossed an interface deeper than that). `[[stability.variants]]` rows re-run
