@@ -6,8 +6,9 @@
 //!
 //! A case is a scene file under `configs/stability/` with a `[stability]` section
 //! ([`CaseSpec`]). A run is **stable** when it reaches its end time (or `time.max_steps`)
-//! without a non-finite value or a step collapse ([`crate::Error::NonFinite`],
-//! [`crate::Error::StepCollapse`]), with the mass, momentum and energy errors within the
+//! without a non-finite value, a non-positive evolved density or volume, or a step collapse
+//! ([`crate::Error::NonFinite`], [`crate::Error::NonPositive`], [`crate::Error::StepCollapse`]),
+//! with the mass, momentum and energy errors within the
 //! case's bounds, no particle outside the domain, and, where the case bounds it, no particle
 //! further than `max_penetration` support radii from every particle of its own fluid (a
 //! particle that crossed an interface deeper than that). `[[stability.variants]]` rows re-run
@@ -87,6 +88,10 @@ pub struct Variant {
     pub set: Vec<String>,
     /// Expected outcome.
     pub expect: Expect,
+    /// Part of `jetsph stability --quick` (default true; a variant whose outcome needs the
+    /// full horizon, longer than the case's `quick_set` allows, sets false).
+    #[serde(default = "yes")]
+    pub quick: bool,
 }
 
 /// Validate a `[stability]` section: (dotted key, reason) on failure.
@@ -459,6 +464,9 @@ pub fn run_suite(opts: &Options) -> Result<Vec<Row>> {
         let mut runs: Vec<(String, Vec<String>, Expect)> =
             vec![("as written".to_string(), base.clone(), spec.expect)];
         for v in &spec.variants {
+            if opts.quick && !v.quick {
+                continue;
+            }
             let mut o = base.clone();
             o.extend(v.set.iter().cloned());
             runs.push((v.name.clone(), o, v.expect));
