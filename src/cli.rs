@@ -321,7 +321,10 @@ fn run_and_report(
         Err(e) if rank != 0 => {
             // the rank that found a bad value names it; the others stay quiet
             let code = exit_code(&e);
-            if matches!(e, Error::NonFinite { .. } | Error::StepCollapse { .. }) {
+            if matches!(
+                e,
+                Error::NonFinite { .. } | Error::NonPositive { .. } | Error::StepCollapse { .. }
+            ) {
                 eprintln!("rank {rank}: {e}");
             }
             code

@@ -1309,14 +1309,15 @@ impl Simulation {
     }
 
     fn check_finite(&self, y: &[Vec<f64>]) -> Result<()> {
-        let bad = self
-            .layout
-            .iter()
-            .enumerate()
-            .any(|(c, _)| y[c].iter().any(|v| !v.is_finite()));
+        // non-finite anywhere, or an evolved density or volume that is not positive
+        let bad = self.layout.iter().enumerate().any(|(c, f)| {
+            let positive = matches!(f, Field::Rho | Field::Vol);
+            y[c].iter()
+                .any(|&v| !v.is_finite() || (positive && v <= 0.0))
+        });
         if self.any_rank(bad) && !bad {
             return Err(Error::Other(format!(
-                "step {} at t = {:e}: another rank found a non-finite value (its message names the particle)",
+                "step {} at t = {:e}: another rank found a non-finite value or a non-positive density (its message names the particle)",
                 self.step + 1,
                 self.t
             )));
