@@ -28,12 +28,33 @@ impl Simulation {
     }
 
     /// Ids of the particles within the support radius H of particle `i` (store order; the
-    /// minimum image on periodic axes), nearest first. A brute-force O(N) search: it runs
+    /// minimum image on periodic axes; H from its last good density, or the largest
+    /// finite H, if its own is not finite), nearest first. A brute-force O(N) search: it runs
     /// once, when a run fails. Non-finite distances are skipped.
     pub fn neighbour_ids(&self, i: usize) -> Vec<u64> {
         let dim = self.dim();
         let geo = &self.eval.geo;
-        let h = self.h_of(i);
+        // a particle whose density went bad may have a non-finite support: use the one of its
+        // last good density (or the largest finite one), so the diagnosis still lists who was near
+        let good = |h: f64| h.is_finite() && h > 0.0;
+        let from_rho = self
+            .eval
+            .phys
+            .h_of(self.store.get(Field::M)[i], self.store.get(Field::Rho)[i]);
+        let h = match self.h_of(i) {
+            h if good(h) => h,
+            _ if good(from_rho) => from_rho,
+            _ => match self.eval.phys.h_const {
+                Some(h) => h,
+                None => self
+                    .store
+                    .get(Field::H)
+                    .iter()
+                    .cloned()
+                    .filter(|h| h.is_finite())
+                    .fold(0.0, f64::max),
+            },
+        };
         let ids = self.store.ids();
         let xi = self.position_of(i);
         let mut near: Vec<(f64, u64)> = (0..self.store.len())

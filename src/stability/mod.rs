@@ -92,6 +92,10 @@ pub struct Variant {
     /// full horizon, longer than the case's `quick_set` allows, sets false).
     #[serde(default = "yes")]
     pub quick: bool,
+    /// Bisect this row's largest stable CFL (default true; false where the bisection would
+    /// repeat another row's, e.g. a variant that only changes the integrator).
+    #[serde(default = "yes")]
+    pub bisect: bool,
 }
 
 /// Validate a `[stability]` section: (dotted key, reason) on failure.
@@ -461,20 +465,20 @@ pub fn run_suite(opts: &Options) -> Result<Vec<Row>> {
         } else {
             Vec::new()
         };
-        let mut runs: Vec<(String, Vec<String>, Expect)> =
-            vec![("as written".to_string(), base.clone(), spec.expect)];
+        let mut runs: Vec<(String, Vec<String>, Expect, bool)> =
+            vec![("as written".to_string(), base.clone(), spec.expect, true)];
         for v in &spec.variants {
             if opts.quick && !v.quick {
                 continue;
             }
             let mut o = base.clone();
             o.extend(v.set.iter().cloned());
-            runs.push((v.name.clone(), o, v.expect));
+            runs.push((v.name.clone(), o, v.expect, v.bisect));
         }
-        for (variant, o, expect) in runs {
+        for (variant, o, expect, bisect) in runs {
             let tr = trial(&file, &o, &spec)?;
             let mut cfl = vec![CflMax::NotRun; INTEGRATORS.len()];
-            if spec.bisect && !opts.quick {
+            if spec.bisect && bisect && !opts.quick {
                 let mut bo = o.clone();
                 bo.extend(spec.bisect_set.iter().cloned());
                 for (k, &ig) in INTEGRATORS.iter().enumerate() {
