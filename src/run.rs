@@ -291,12 +291,13 @@ fn run_inner(
         if let Some(d) = step_delay {
             std::thread::sleep(d);
         }
-        let due = ckpt.due(&sim);
-        if sim.rank0_says(due) {
+        // one collective for both: rank 0's clock decides the checkpoint, any rank's signal stops
+        let (due, stop) = sim.step_flags(ckpt.due(&sim), checkpoint::stop_requested());
+        if due {
             let rs = run_state(k, next_out, snap_at_end, &pvd);
             sim.gathered(|s| ckpt.write(s, &resolved, &rs))?;
         }
-        if sim.any_rank(checkpoint::stop_requested()) {
+        if stop {
             let rs = run_state(k, next_out, snap_at_end, &pvd);
             let path = sim
                 .gathered(|s| ckpt.write(s, &resolved, &rs))?

@@ -748,21 +748,26 @@ impl Simulation {
     /// Order particles by slab and Morton key (one permutation for every column).
     pub fn sort(&mut self) {
         let dim = self.dim();
-        let h_max = self.h_max();
         let mut g = SortGrid {
             origin: [0.0; 3],
             cell: [1.0; 3],
             n: [1; 3],
         };
-        // the bounding box of all ranks' particles: [lo..., -hi...]
-        let mut ext = [f64::INFINITY; 6];
+        // the bounding box of all ranks' particles and the largest support, in one
+        // reduction: [lo..., -hi..., -H_max]
+        let mut ext = [f64::INFINITY; 7];
         for d in 0..dim {
             for &x in self.store.get(Field::pos(d)) {
                 ext[d] = ext[d].min(x);
                 ext[3 + d] = ext[3 + d].min(-x);
             }
         }
+        ext[6] = -match self.eval.phys.h_const {
+            Some(h) => h,
+            None => self.store.get(Field::H).iter().cloned().fold(0.0, f64::max),
+        };
         self.reduce_min(&mut ext);
+        let h_max = -ext[6];
         for d in 0..dim {
             let (lo, hi) = (ext[d], -ext[3 + d]);
             let (lo, hi) = if lo <= hi { (lo, hi) } else { (0.0, 0.0) };

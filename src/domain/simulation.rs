@@ -42,12 +42,17 @@ impl Simulation {
             None => flag,
         }
     }
-    /// Rank 0's `flag`, on every rank (decisions that depend on a clock, e.g. wall-time
-    /// checkpoints, must be taken once).
-    pub fn rank0_says(&self, flag: bool) -> bool {
+    /// The end-of-step decisions, the same on every rank in one collective: rank 0's
+    /// `rank0` (a decision that depends on a clock, e.g. a wall-time checkpoint, is taken
+    /// once) and whether `any` holds on some rank (e.g. a signal arrived).
+    pub fn step_flags(&self, rank0: bool, any: bool) -> (bool, bool) {
         match self.active_comm() {
-            Some(c) => c.allgather_f64(&[if flag { 1.0 } else { 0.0 }])[0] > 0.0,
-            None => flag,
+            Some(c) => {
+                let b = |f: bool| if f { 1.0 } else { 0.0 };
+                let all = c.allgather_f64(&[b(rank0), b(any)]);
+                (all[0] > 0.0, all.chunks(2).any(|r| r[1] > 0.0))
+            }
+            None => (rank0, any),
         }
     }
     /// This process's rank and the rank count.
