@@ -280,11 +280,12 @@ def main():
             "|---|---|---|---|---|---|---|")
     lines = [head]
     for line in open(rows_path):
-        case, code, wall, d = line.split()
+        case, code, wall, d, *lab = line.split()
+        label = codes[code] + (f" ({lab[0].replace('hot', 'hot ')})" if lab else "")
         try:
             n, steps, w, err, own = evaluate(case, code, d)
         except Exception as exc:  # a failed run: say so, keep the table
-            lines.append(f"| {names[case]} | {codes[code]} | {d} | - | - | failed: {exc} | |")
+            lines.append(f"| {names[case]} | {label} | {d} | - | - | failed: {exc} | |")
             continue
         if code == "pysph":
             m = re.search(r"Run took: ([0-9.]+)", open(d + ".log").read())
@@ -293,16 +294,16 @@ def main():
         else:
             ws = f"{w:.2f}"
         owns = f"{own:.3e}" if own is not None else ""
-        lines.append(f"| {names[case]} | {codes[code]} | {n} | {ws} | {steps} | {err:.3e} | {owns} |")
-        results.append((case, code, n, w, steps, err))
+        lines.append(f"| {names[case]} | {label} | {n} | {ws} | {steps} | {err:.3e} | {owns} |")
+        results.append((case, code, n, w, steps, err, label))
     table = "\n".join(lines)
     print(table)
     with open(os.path.join(outdir, "table.md"), "w") as fh:
         fh.write(table + "\n")
     with open(os.path.join(outdir, "table.csv"), "w") as fh:
-        fh.write("case,code,particles,wall_seconds,steps,error\n")
+        fh.write("case,code,particles,wall_seconds,steps,error,label\n")
         for r in results:
-            fh.write(",".join(str(v) for v in r) + "\n")
+            fh.write(",".join(str(v) for v in r[:6]) + f",\"{r[6]}\"\n")
     try:
         import matplotlib
         matplotlib.use("Agg")
@@ -314,13 +315,17 @@ def main():
     marks = {"sod": "o", "sedov": "s", "tg": "^"}
     colours = {"pysph": "tab:red", "jetsph": "tab:blue"}
     for case in ("sod", "sedov", "tg"):
-        for code in ("pysph", "jetsph"):
-            pts = sorted((r[3], r[5]) for r in results if r[0] == case and r[1] == code and r[5] > 0)
-            if not pts:
+        labels = list(dict.fromkeys(r[6] for r in results if r[0] == case))
+        for label in labels:
+            sel = [r for r in results if r[0] == case and r[6] == label and r[5] > 0]
+            if not sel:
                 continue
+            code = sel[0][1]
+            pts = sorted((r[3], r[5]) for r in sel)
             ax.loglog([p[0] for p in pts], [p[1] for p in pts], marker=marks[case],
                       color=colours[code], linestyle="-" if code == "jetsph" else "--",
-                      label=f"{codes[code]}: {names[case].replace(chr(92), '')}")
+                      fillstyle="full" if label == codes[code] or "8x8" in label else "none",
+                      label=f"{label}: {names[case].replace(chr(92), '')}")
     ax.set_xlabel("wall time [s]")
     ax.set_ylabel("error")
     ax.set_title(f"jetsph against PySPH 1.0b2 ({threads} thread(s))")
