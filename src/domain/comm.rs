@@ -21,42 +21,29 @@ pub trait Comm: Send + Sync {
     /// The transport's name (`serial`, `mpi`).
     fn name(&self) -> &'static str;
 
-    /// Element-wise sum over ranks (same bits on every rank).
-    fn sum_f64(&self, v: &mut [f64]) {
+    /// Element-wise fold of all ranks' `v` with `f` from `init`, in rank order (same bits on
+    /// every rank).
+    fn fold_f64(&self, v: &mut [f64], init: f64, f: fn(f64, f64) -> f64) {
         if self.size() == 1 {
             return;
         }
         let all = self.allgather_f64(v);
         let n = v.len();
         for (k, x) in v.iter_mut().enumerate() {
-            *x = (0..self.size()).map(|r| all[r * n + k]).sum();
+            *x = (0..self.size()).map(|r| all[r * n + k]).fold(init, f);
         }
+    }
+    /// Element-wise sum over ranks (folded in rank order: the same bits on every rank).
+    fn sum_f64(&self, v: &mut [f64]) {
+        self.fold_f64(v, 0.0, |a, b| a + b);
     }
     /// Element-wise minimum over ranks.
     fn min_f64(&self, v: &mut [f64]) {
-        if self.size() == 1 {
-            return;
-        }
-        let all = self.allgather_f64(v);
-        let n = v.len();
-        for (k, x) in v.iter_mut().enumerate() {
-            *x = (0..self.size())
-                .map(|r| all[r * n + k])
-                .fold(f64::INFINITY, f64::min);
-        }
+        self.fold_f64(v, f64::INFINITY, f64::min);
     }
     /// Element-wise maximum over ranks.
     fn max_f64(&self, v: &mut [f64]) {
-        if self.size() == 1 {
-            return;
-        }
-        let all = self.allgather_f64(v);
-        let n = v.len();
-        for (k, x) in v.iter_mut().enumerate() {
-            *x = (0..self.size())
-                .map(|r| all[r * n + k])
-                .fold(f64::NEG_INFINITY, f64::max);
-        }
+        self.fold_f64(v, f64::NEG_INFINITY, f64::max);
     }
     /// True on every rank if `flag` is true on any.
     fn any(&self, flag: bool) -> bool {

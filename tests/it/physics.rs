@@ -107,6 +107,23 @@ fn jiggle(sim: &mut Simulation, amp: f64) {
     }
 }
 
+/// The sweep's right-hand side of `sim`'s current state, and the O(N²) reference's on the same
+/// particles and ghosts.
+fn sweep_and_reference(sim: &mut Simulation) -> (RhsOutput, reference::Reference) {
+    let mut out = RhsOutput::default();
+    sim.rhs(None, &mut out);
+    let (mut frame, ghost_of) = reference_frame(sim);
+    let r = reference::evaluate(
+        &sim.eval.phys,
+        &sim.eval.geo,
+        &mut frame,
+        &ghost_of,
+        &sim.eval.ghosts.sign,
+        &sim.eval.ghosts.vsign,
+    );
+    (out, r)
+}
+
 /// The reference's frame for the simulation's current state and the evaluator's ghosts.
 fn reference_frame(sim: &Simulation) -> (jetsph::physics::Frame, Vec<u32>) {
     use jetsph::particles::Field;
@@ -180,17 +197,7 @@ fn sweep_matches_reference_per_field() {
             jiggle(&mut sim, 0.3 / n as f64);
             sim.eval.lane = lane;
             sim.eval.window = window;
-            let mut out = RhsOutput::default();
-            sim.rhs(None, &mut out);
-            let (mut frame, ghost_of) = reference_frame(&sim);
-            let r = reference::evaluate(
-                &sim.eval.phys,
-                &sim.eval.geo,
-                &mut frame,
-                &ghost_of,
-                &sim.eval.ghosts.sign,
-                &sim.eval.ghosts.vsign,
-            );
+            let (out, r) = sweep_and_reference(&mut sim);
             let tag = format!("{dim}-D {b} {dens} av={av} {sm} {lane:?} window {window}");
             check_against_reference(&tag, &out, sim.store.get(Field::Rho), &r, dim, 1e-13, 1e-11);
             // f32 pair storage (same state, fresh simulation: a variable support follows the
@@ -249,17 +256,7 @@ fn density_diffusion_sweep_matches_reference() {
             sim.eval.lane = lane;
             sim.eval.window = window;
             sim.eval.precision = prec;
-            let mut out = RhsOutput::default();
-            sim.rhs(None, &mut out);
-            let (mut frame, ghost_of) = reference_frame(&sim);
-            let r = reference::evaluate(
-                &sim.eval.phys,
-                &sim.eval.geo,
-                &mut frame,
-                &ghost_of,
-                &sim.eval.ghosts.sign,
-                &sim.eval.ghosts.vsign,
-            );
+            let (out, r) = sweep_and_reference(&mut sim);
             let tag = format!(
                 "{dim}-D {b} continuity+diffusion av={av} {sm} {lane:?} window {window} {prec:?}"
             );
@@ -579,17 +576,7 @@ fn two_fluid_sweep_matches_reference() {
             let mut sim = Simulation::new(&l).unwrap();
             jiggle(&mut sim, 0.01);
             sim.eval.lane = lane;
-            let mut out = RhsOutput::default();
-            sim.rhs(None, &mut out);
-            let (mut frame, ghost_of) = reference_frame(&sim);
-            let r = reference::evaluate(
-                &sim.eval.phys,
-                &sim.eval.geo,
-                &mut frame,
-                &ghost_of,
-                &sim.eval.ghosts.sign,
-                &sim.eval.ghosts.vsign,
-            );
+            let (out, r) = sweep_and_reference(&mut sim);
             let tag = format!("two fluids {b} {mp} av={av} {lane:?}");
             check_against_reference(&tag, &out, sim.store.get(Field::Rho), &r, 2, 1e-13, 1e-11);
             let e_p = max_rel(sim.store.get(Field::P), &r.p);
@@ -669,17 +656,7 @@ fn viscous_sweep_matches_reference() {
             jiggle(&mut sim, 0.01);
             sim.eval.lane = lane;
             sim.eval.window = window;
-            let mut out = RhsOutput::default();
-            sim.rhs(None, &mut out);
-            let (mut frame, ghost_of) = reference_frame(&sim);
-            let r = reference::evaluate(
-                &sim.eval.phys,
-                &sim.eval.geo,
-                &mut frame,
-                &ghost_of,
-                &sim.eval.ghosts.sign,
-                &sim.eval.ghosts.vsign,
-            );
+            let (out, r) = sweep_and_reference(&mut sim);
             let tag = format!("viscous {case} {op:?} {lane:?} window {window}");
             check_against_reference(
                 &tag,
