@@ -287,75 +287,52 @@ pub(crate) fn eval_distributed(
     let (multi, var_h, extra) = (!inp.fluid.is_empty(), !inp.h.is_empty(), inp.extra);
     // row: key, id, x, v, u, m, [fluid], [h], [extra]
     let words = 4 + 2 * dim + multi as usize + var_h as usize + extra.is_some() as usize;
+    let pack = |i: usize, b: &mut Vec<u64>| {
+        b.push(dc.keys[i]);
+        b.push(ids[i]);
+        b.extend((0..dim).map(|d| inp.x[d][i].to_bits()));
+        b.extend((0..dim).map(|d| inp.v[d][i].to_bits()));
+        b.push(inp.u[i].to_bits());
+        b.push(inp.m[i].to_bits());
+        if multi {
+            b.push(inp.fluid[i]);
+        }
+        if var_h {
+            b.push(inp.h[i].to_bits());
+        }
+        if let Some(e) = extra {
+            b.push(e[i].to_bits());
+        }
+    };
     let send: Vec<Vec<u64>> = lists
         .iter()
         .map(|l| {
             let mut b = Vec::with_capacity(l.len() * words);
-            for &i in l {
-                b.push(dc.keys[i]);
-                b.push(ids[i]);
-                b.extend((0..dim).map(|d| inp.x[d][i].to_bits()));
-                b.extend((0..dim).map(|d| inp.v[d][i].to_bits()));
-                b.push(inp.u[i].to_bits());
-                b.push(inp.m[i].to_bits());
-                if multi {
-                    b.push(inp.fluid[i]);
-                }
-                if var_h {
-                    b.push(inp.h[i].to_bits());
-                }
-                if let Some(e) = extra {
-                    b.push(e[i].to_bits());
-                }
-            }
+            l.iter().for_each(|&i| pack(i, &mut b));
             b
         })
         .collect();
-    let halo: Vec<u64> = dc.comm.alltoallv_u64(send).concat();
-    let nh = halo.len() / words;
+    // the owned rows first, then the halo's, in one table of rows
+    let mut rows = Vec::with_capacity(n * words);
+    (0..n).for_each(|i| pack(i, &mut rows));
+    rows.extend(dc.comm.alltoallv_u64(send).concat());
+    let nh = rows.len() / words - n;
     dc.stats.halo_received += nh as u64;
     dc.stats.last_halo = nh;
     if eval.pair_counts.is_none() {
         eval.pair_counts = Some(Vec::new());
     }
-    let mut order: Vec<(u64, u64, u32)> = (0..n).map(|i| (dc.keys[i], ids[i], i as u32)).collect();
-    order.extend((0..nh).map(|k| (halo[k * words], halo[k * words + 1], (n + k) as u32)));
+    let mut order: Vec<(u64, u64, u32)> = (0..n + nh)
+        .map(|s| (rows[s * words], rows[s * words + 1], s as u32))
+        .collect();
     order.sort_unstable();
-    // column c of particle s (owned s < n, else halo row s − n), as f64 bits
-    let word = |s: usize, c: usize| -> u64 {
-        if s >= n {
-            return halo[(s - n) * words + c];
-        }
-        match c {
-            _ if c >= 2 && c < 2 + dim => inp.x[c - 2][s].to_bits(),
-            _ if c >= 2 + dim && c < 2 + 2 * dim => inp.v[c - 2 - dim][s].to_bits(),
-            _ if c == 2 + 2 * dim => inp.u[s].to_bits(),
-            _ if c == 3 + 2 * dim => inp.m[s].to_bits(),
-            _ => {
-                let mut k = 4 + 2 * dim;
-                if multi {
-                    if c == k {
-                        return inp.fluid[s];
-                    }
-                    k += 1;
-                }
-                if var_h {
-                    if c == k {
-                        return inp.h[s].to_bits();
-                    }
-                    k += 1;
-                }
-                debug_assert_eq!(c, k);
-                extra.map(|e| e[s].to_bits()).unwrap_or(0)
-            }
-        }
-    };
-    let column = |c: usize| -> Vec<f64> {
+    let (order, rows) = (&order, &rows);
+    let bits = |c: usize| {
         order
             .iter()
-            .map(|&(_, _, s)| f64::from_bits(word(s as usize, c)))
-            .collect()
+            .map(move |&(_, _, s)| rows[s as usize * words + c])
     };
+    let column = |c: usize| -> Vec<f64> { bits(c).map(f64::from_bits).collect() };
     let xs: Vec<Vec<f64>> = (0..dim).map(|d| column(2 + d)).collect();
     let vs: Vec<Vec<f64>> = (0..dim).map(|d| column(2 + dim + d)).collect();
     let u = column(2 + 2 * dim);
@@ -363,10 +340,7 @@ pub(crate) fn eval_distributed(
     let mut k = 4 + 2 * dim;
     let fluid: Vec<u64> = if multi {
         k += 1;
-        order
-            .iter()
-            .map(|&(_, _, s)| word(s as usize, k - 1))
-            .collect()
+        bits(k - 1).collect()
     } else {
         Vec::new()
     };
