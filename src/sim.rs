@@ -128,6 +128,20 @@ fn disc_moments_in_box(c: [f64; 2], r: f64, lo: [f64; 2], hi: [f64; 2]) -> (f64,
     (a, m2)
 }
 
+/// The bounding box of positions `x` (one slice per axis) and a support `h`, laid out for one
+/// minimum-reduction over ranks: [lo per axis, −hi per axis, −h] (unused axes +∞).
+fn extent(x: &[&[f64]], h: f64) -> [f64; 7] {
+    let mut e = [f64::INFINITY; 7];
+    for (d, col) in x.iter().enumerate() {
+        for &xi in col.iter() {
+            e[d] = e[d].min(xi);
+            e[3 + d] = e[3 + d].min(-xi);
+        }
+    }
+    e[6] = -h;
+    e
+}
+
 /// SplitMix64: a small deterministic generator for reproducible perturbations.
 struct SplitMix(u64);
 impl SplitMix {
@@ -755,17 +769,12 @@ impl Simulation {
         };
         // the bounding box of all ranks' particles and the largest support, in one
         // reduction: [lo..., -hi..., -H_max]
-        let mut ext = [f64::INFINITY; 7];
-        for d in 0..dim {
-            for &x in self.store.get(Field::pos(d)) {
-                ext[d] = ext[d].min(x);
-                ext[3 + d] = ext[3 + d].min(-x);
-            }
-        }
-        ext[6] = -match self.eval.phys.h_const {
+        let pos: Vec<&[f64]> = (0..dim).map(|d| self.store.get(Field::pos(d))).collect();
+        let h_local = match self.eval.phys.h_const {
             Some(h) => h,
             None => self.store.get(Field::H).iter().cloned().fold(0.0, f64::max),
         };
+        let mut ext = extent(&pos, h_local);
         self.reduce_min(&mut ext);
         let h_max = -ext[6];
         for d in 0..dim {
@@ -776,7 +785,6 @@ impl Simulation {
             g.cell[d] = ((hi - lo) / n as f64).max(f64::MIN_POSITIVE);
             g.n[d] = n;
         }
-        let pos: Vec<&[f64]> = (0..dim).map(|d| self.store.get(Field::pos(d))).collect();
         let (perm, keys) = sort_permutation(&pos, self.store.ids(), &g);
         self.store.permute(&perm);
         if let Some(p) = &mut self.par {
@@ -857,14 +865,7 @@ impl Simulation {
             Some(hc) => hc,
             None => h.iter().cloned().fold(0.0, f64::max),
         };
-        let mut mine = [f64::INFINITY; 7];
-        for d in 0..dim {
-            for &xi in inp.x[d] {
-                mine[d] = mine[d].min(xi);
-                mine[3 + d] = mine[3 + d].min(-xi);
-            }
-        }
-        mine[6] = -h_local;
+        let mine = extent(&inp.x[..dim], h_local);
         let active = self.par.as_ref().is_some_and(|p| p.active());
         let all = match &self.par {
             Some(p) if active => p.comm.allgather_f64(&mine),
