@@ -4,8 +4,9 @@
 //! Every file under `tests/data/bad/` is [`BASE`] with exactly one defect (its first comment
 //! lines say which). The table [`CASES`] pairs each file with the key its message must name.
 
+use crate::util::{jetsph, root};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 /// The valid scene every bad file is derived from (checked by `base_scene_is_valid`).
 const BASE: &str = r#"[scene]
@@ -97,21 +98,8 @@ const CASES: &[(&str, &str, Via)] = &[
     ),
 ];
 
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
 fn bad_dir() -> PathBuf {
     root().join("tests/data/bad")
-}
-
-/// Run the built binary with `args` (no `RUST_BACKTRACE`, so a panic would say so).
-fn jetsph(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jetsph"))
-        .args(args)
-        .env_remove("RUST_BACKTRACE")
-        .output()
-        .expect("cannot start the jetsph binary")
 }
 
 fn names_key(line: &str, key: &str) -> bool {

@@ -13,4 +13,5 @@ mod physics;
 mod sod;
 mod stability;
 mod study;
+mod util;
 mod viscosity;

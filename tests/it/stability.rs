@@ -2,32 +2,23 @@
 //! time and neighbours, writes `last_good.*` and `failure.txt`, keeps the checkpoints, and
 //! never panics; the quick stability suite meets every case's expected outcome.
 
+use crate::util::{jetsph, root, tmp};
 use jetsph::config::load;
 use jetsph::particles::Field;
 use jetsph::sim::Simulation;
 use jetsph::Error;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("stability")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn jetsph(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jetsph"))
-        .args(args)
-        .env_remove("RUST_BACKTRACE")
-        .output()
-        .expect("cannot start the jetsph binary")
+/// `jetsph stability --quick` on the cases in `dir`, tables into `out`.
+fn quick_suite(dir: &std::path::Path, out: &std::path::Path) -> std::process::Output {
+    jetsph(&[
+        "stability",
+        "--quick",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+        "--dir",
+        dir.to_str().unwrap(),
+    ])
 }
 
 /// Sod with a step floor the shock undercuts at step 306: exit 1, one line naming the limiting
@@ -151,15 +142,7 @@ fn stability_scenes_load() {
 #[test]
 fn quick_suite_meets_expected_outcomes() {
     let out = tmp("quick");
-    let o = jetsph(&[
-        "stability",
-        "--quick",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-        "--dir",
-        root().join("configs/stability").to_str().unwrap(),
-    ]);
+    let o = quick_suite(&root().join("configs/stability"), &out);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(0), "{err}");
     assert!(!err.contains("panicked"), "{err}");
@@ -218,15 +201,7 @@ fn missed_expectation_exits_5() {
     let cut = text.find("[[stability.variants]]").unwrap();
     std::fs::write(dir.join("toro3.toml"), &text[..cut]).unwrap();
     let out = tmp("missed_out");
-    let o = jetsph(&[
-        "stability",
-        "--quick",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-        "--dir",
-        dir.to_str().unwrap(),
-    ]);
+    let o = quick_suite(&dir, &out);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(5), "{err}");
     assert!(err.contains("toro3 [as written]"), "{err}");

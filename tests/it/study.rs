@@ -2,43 +2,12 @@
 //! of L1(ρ) in resolution (asserted in [0.5, 1.5] by the study's own bounds), and holds the
 //! resolution × neighbours grid; a bad study file is one line naming the file and key, exit 2.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn jetsph(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jetsph"))
-        .args(args)
-        .env_remove("RUST_BACKTRACE")
-        .output()
-        .expect("cannot start the jetsph binary")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("jetsph_it_{name}_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use crate::util::{jetsph, root, tmp};
+use std::path::Path;
 
 #[test]
 fn sod_quick_study_writes_files_and_order() {
-    let out = tmp("study_sod");
-    let study = root().join("configs/studies/sod.toml");
-    let o = jetsph(&[
-        "study",
-        study.to_str().unwrap(),
-        "--quick",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(0), "{stdout}\n{stderr}");
+    let (out, stdout) = run_quick("configs/studies/sod.toml", "study_sod");
     for f in ["study.csv", "study.md", "error_vs_time.png"] {
         let m = std::fs::metadata(out.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
         assert!(m.len() > 100, "{f} is nearly empty");
@@ -141,23 +110,7 @@ fn bad_study_files_name_the_file_and_key() {
 /// the similarity solution and held to the study's bound (≤ 4 %), and is not zero.
 #[test]
 fn sedov_quick_study_measures_the_shock_radius() {
-    let out = tmp("study_sedov");
-    let study = root().join("configs/studies/sedov_2d.toml");
-    let o = jetsph(&[
-        "study",
-        study.to_str().unwrap(),
-        "--quick",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let (out, _) = run_quick("configs/studies/sedov_2d.toml", "study_sedov");
     let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
     let line = csv.lines().nth(1).expect("one run");
     let err: f64 = line.split(',').nth_back(1).unwrap().parse().unwrap();
@@ -166,8 +119,9 @@ fn sedov_quick_study_measures_the_shock_radius() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
-/// Run a study's quick form; the (stdout, study.csv error column).
-fn quick_errors(study: &str, name: &str) -> (String, Vec<f64>) {
+/// Run the quick form of `study` (relative to the crate root) into scratch folder `name`,
+/// which must succeed; the output folder and stdout.
+fn run_quick(study: &str, name: &str) -> (std::path::PathBuf, String) {
     let out = tmp(name);
     let study = root().join(study);
     let o = jetsph(&[
@@ -185,6 +139,12 @@ fn quick_errors(study: &str, name: &str) -> (String, Vec<f64>) {
         "{stdout}\n{}",
         String::from_utf8_lossy(&o.stderr)
     );
+    (out, stdout)
+}
+
+/// Run a study's quick form; the (stdout, study.csv error column).
+fn quick_errors(study: &str, name: &str) -> (String, Vec<f64>) {
+    let (out, stdout) = run_quick(study, name);
     let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
     let errs = csv
         .lines()
