@@ -15,7 +15,8 @@
 //! interacting particles — and the order along them is fitted against particles per length.
 //!
 //! `[bounds]` in the study file states what a run must achieve (the largest error of any
-//! combination, the range of each fitted order); `jetsph study` checks them after writing the
+//! combination, the range of each fitted order, and per `[[bounds.at]]` a tighter largest error
+//! at one resolution factor such as the scene's default); `jetsph study` checks them after writing the
 //! files and fails (exit code 1) when one does not hold, so `--quick` forms can run in CI.
 
 use crate::config::{self, IntegratorKind, PairPrecisionChoice};
@@ -188,6 +189,24 @@ pub struct Bounds {
     /// scene's own support); all series when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub order_series: Option<String>,
+    /// `[[bounds.at]]`: a tighter error bound for the runs at one resolution factor (e.g. the
+    /// scene's default), where `max_error` must hold for the coarsest run too.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub at: Vec<PointBound>,
+}
+
+/// One `[[bounds.at]]` entry: every run at `resolution` (and at `neighbours`, where given) has
+/// an error of at most `max_error`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointBound {
+    /// Resolution factor of the runs held.
+    pub resolution: f64,
+    /// Neighbour count of the runs held (all when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub neighbours: Option<f64>,
+    /// Largest error allowed there.
+    pub max_error: f64,
 }
 
 /// How to run a study.
@@ -422,6 +441,18 @@ pub fn load(path: &Path) -> Result<StudyFile> {
     if let Some(m) = st.bounds.max_error {
         if !(m.is_finite() && m > 0.0) {
             return bad("bounds.max_error", format!("must be positive, got {m}"));
+        }
+    }
+    for (i, at) in st.bounds.at.iter().enumerate() {
+        let ok = |x: f64| x.is_finite() && x > 0.0;
+        if !(ok(at.resolution) && ok(at.max_error) && at.neighbours.is_none_or(ok)) {
+            return bad(
+                &format!("bounds.at[{i}]"),
+                format!(
+                    "resolution, max_error (and neighbours) must be positive, got {:?}",
+                    at
+                ),
+            );
         }
     }
     for (axis, r) in &st.bounds.order {
@@ -956,6 +987,22 @@ pub fn check_bounds(b: &Bounds, rows: &[Row], orders: &[Order], label: &str) -> 
             }
         }
     }
+    for at in &b.at {
+        let here = |r: &&Row| {
+            (r.resolution / at.resolution - 1.0).abs() < 1e-9
+                && at
+                    .neighbours
+                    .is_none_or(|n| (r.neighbours / n - 1.0).abs() < 1e-9)
+        };
+        for r in rows.iter().filter(here) {
+            if r.error.partial_cmp(&at.max_error).is_none_or(|o| o.is_gt()) {
+                f.push(format!(
+                    "{label} = {:.4e} > bounds.at (resolution {}) max_error = {:e} at {}",
+                    r.error, at.resolution, at.max_error, r.series
+                ));
+            }
+        }
+    }
     for (axis, [lo, hi]) in &b.order {
         let held = |o: &&Order| {
             b.order_series
@@ -1421,5 +1468,31 @@ mod tests {
         b.max_error = Some(4e-3);
         rows[0].error = 1e-2;
         assert_eq!(check_bounds(&b, &rows, &orders, "L1").len(), 3);
+    }
+
+    /// `[[bounds.at]]` holds only the runs at its resolution factor.
+    #[test]
+    fn point_bounds_hold_only_their_resolution() {
+        let rows: Vec<Row> = [(1.0, 3e-2), (2.0, 8e-3)]
+            .iter()
+            .map(|&(res, e)| {
+                let mut r = row("s", 1.0, e);
+                r.resolution = res;
+                r
+            })
+            .collect();
+        let mut b = Bounds::default();
+        b.at.push(PointBound {
+            resolution: 2.0,
+            neighbours: None,
+            max_error: 1e-2,
+        });
+        assert!(check_bounds(&b, &rows, &[], "L1").is_empty());
+        b.at[0].max_error = 5e-3;
+        let f = check_bounds(&b, &rows, &[], "L1");
+        assert_eq!(f.len(), 1, "{f:?}");
+        assert!(f[0].contains("resolution 2"), "{f:?}");
+        b.at[0].resolution = 3.0;
+        assert!(check_bounds(&b, &rows, &[], "L1").is_empty());
     }
 }
