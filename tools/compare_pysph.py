@@ -295,7 +295,7 @@ def main():
             ws = f"{w:.2f}"
         owns = f"{own:.3e}" if own is not None else ""
         lines.append(f"| {names[case]} | {label} | {n} | {ws} | {steps} | {err:.3e} | {owns} |")
-        results.append((case, code, n, w, steps, err, label))
+        results.append((case, code, n, w, steps, err, label, own))
     table = "\n".join(lines)
     print(table)
     with open(os.path.join(outdir, "table.md"), "w") as fh:
@@ -304,6 +304,35 @@ def main():
         fh.write("case,code,particles,wall_seconds,steps,error,label\n")
         for r in results:
             fh.write(",".join(str(v) for v in r[:6]) + f",\"{r[6]}\"\n")
+    failures = check_claims(results)
+    for f in failures:
+        print(f"claim does not hold: {f}")
+    plot(results, names, codes, outdir, threads)
+    if failures:
+        sys.exit(1)
+
+
+def check_claims(results):
+    """The claims docs/accuracy.md makes from this table, as messages for those that fail:
+    every jetsph row's error, evaluated here, equals jetsph's own number (the transcriptions
+    are faithful, relative 1e-3: the table prints four digits); and at every PySPH Sod point a
+    jetsph Sod run has an L1(rho) at most PySPH's in at most a tenth of its wall time."""
+    failures = []
+    for case, code, n, w, steps, err, label, own in results:
+        if code == "jetsph" and own is not None and abs(err - own) > 1e-3 * abs(own):
+            failures.append(f"{case} {label} {n}: evaluated {err:.4e}, jetsph's own {own:.4e}")
+    sod = [r for r in results if r[0] == "sod"]
+    for _, code, n, w, _, err, _, _ in sod:
+        if code != "pysph":
+            continue
+        if not any(r[1] == "jetsph" and r[5] <= err and r[3] <= w / 10 for r in sod):
+            failures.append(f"Sod: no jetsph run at L1 <= {err:.3e} in <= {w / 10:.2f} s "
+                            f"(PySPH {n} particles)")
+    return failures
+
+
+def plot(results, names, codes, outdir, threads):
+    """error_vs_time.png: log-log error against wall time, one series per code and case."""
     try:
         import matplotlib
         matplotlib.use("Agg")
