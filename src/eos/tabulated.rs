@@ -1142,18 +1142,21 @@ mod tests {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/eos/diesel_100C.csv")
     }
 
-    /// Checks the shipped table against its generator; with `JETSPH_WRITE_TABLES=1` it first
-    /// rewrites the file from the generator.
+    /// Compares the shipped table with its generator, line by line (numbers to 1e-9 relative,
+    /// less than one unit in the last printed digit; comments exactly). The file's bytes are
+    /// read before anything is written: with `JETSPH_WRITE_TABLES=1` the regenerated table is
+    /// written afterwards and the test still fails if the committed file differed, so a stale
+    /// file is never compared with itself.
     #[test]
     fn diesel_table_matches_generator() {
-        if std::env::var("JETSPH_WRITE_TABLES").as_deref() == Ok("1") {
-            let p = diesel_path();
-            std::fs::create_dir_all(p.parent().unwrap()).unwrap();
-            std::fs::write(&p, diesel::csv_text()).unwrap();
-        }
-        let file = std::fs::read_to_string(diesel_path()).expect("configs/eos/diesel_100C.csv");
+        let committed =
+            std::fs::read_to_string(diesel_path()).expect("configs/eos/diesel_100C.csv");
         let gen = diesel::csv_text();
-        let (fl, gl): (Vec<&str>, Vec<&str>) = (file.lines().collect(), gen.lines().collect());
+        if std::env::var("JETSPH_WRITE_TABLES").as_deref() == Ok("1") && committed != gen {
+            std::fs::write(diesel_path(), &gen).unwrap();
+            println!("rewrote {} from the generator", diesel_path().display());
+        }
+        let (fl, gl): (Vec<&str>, Vec<&str>) = (committed.lines().collect(), gen.lines().collect());
         assert_eq!(fl.len(), gl.len(), "line count differs from the generator");
         for (i, (a, b)) in fl.iter().zip(&gl).enumerate() {
             let nums = |s: &str| -> Option<Vec<f64>> {
@@ -1171,6 +1174,68 @@ mod tests {
         }
     }
 
+    /// The generator's constants against the digits its sources and the file's header give,
+    /// each to half a unit in the last printed digit: anchor 772.5 kg/m³ at 50 bar (the
+    /// paper's Table 1), ρ0 = 827.55 kg/m³ (API 39.5), c_a = 1092.7 m/s, (∂c/∂P)_T = 6.107 m/s
+    /// per MPa, K_a = 922.4 MPa, K' = 11.310, 49 nodes. Independently of the generator,
+    /// Batzle & Wang (1992) Eqs. (18)–(20a) are written out here from the paper's coefficients
+    /// and evaluated at the fitted ρ0: they must give the anchor density and the generator's
+    /// c_a and ∂c/∂P to round-off.
+    #[test]
+    fn diesel_generator_constants_match_the_sources() {
+        let f = diesel::fit();
+        let digits = [
+            ("rho0 [kg/m^3]", f.rho0 * 1000.0, 827.55, 0.005),
+            ("API gravity", 141.5 / f.rho0 - 131.5, 39.5, 0.05),
+            ("c_a [m/s]", f.c_a, 1092.7, 0.05),
+            ("(dc/dP)_T [m/s per MPa]", f.dcdp * 1e6, 6.107, 0.0005),
+            ("K_a [MPa]", f.k_a / 1e6, 922.4, 0.05),
+            ("K'", f.kprime, 11.310, 0.0005),
+        ];
+        for (name, got, printed, half_unit) in digits {
+            println!(
+                "Diesel {name}: generator {got:.6}, printed {printed}, |diff| {:.2e} (bound {half_unit})",
+                (got - printed).abs()
+            );
+            assert!(
+                (got - printed).abs() <= half_unit,
+                "{name}: {got} vs {printed}"
+            );
+        }
+        assert_eq!(diesel::pressures().len(), 49, "49 nodes, 1 to 2000 bar");
+        assert_eq!(
+            (diesel::RHO_A, diesel::P_A, diesel::T_C),
+            (772.5, 5.0e6, 100.0)
+        );
+
+        // Batzle & Wang (1992), Geophysics 57, 1396–1408, written out again: ρ0 in g/cm³ at
+        // 15.6 °C and 0.1 MPa, T in °C, P in MPa.
+        let (r0, t, p) = (f.rho0, 100.0_f64, 5.0_f64);
+        let rho_p = r0 + (0.00277 * p - 1.71e-7 * p * p * p) * (r0 - 1.15).powi(2) + 3.49e-4 * p; // (18)
+        let rho = rho_p / (0.972 + 3.81e-4 * (t + 17.78).powf(1.175)); // (19)
+        let v = |p: f64| {
+            2096.0 * (r0 / (2.6 - r0)).sqrt() - 3.7 * t
+                + 4.64 * p
+                + 0.0115 * (4.12 * (1.08 / r0 - 1.0).sqrt() - 1.0) * t * p
+        }; // (20a)
+        let dvdp = (v(p + 0.5) - v(p - 0.5)) / 1.0; // exact: (20a) is linear in P
+        println!(
+            "Batzle-Wang (18)-(20a) at rho0 = {:.4} kg/m^3: rho = {:.6} kg/m^3, V = {:.4} m/s, dV/dP = {dvdp:.5} m/s per MPa",
+            r0 * 1000.0,
+            rho * 1000.0,
+            v(p)
+        );
+        assert!(
+            rel(rho * 1000.0, 772.5) < 1e-12,
+            "Eqs. (18)-(19): {}",
+            rho * 1000.0
+        );
+        assert!(rel(v(p), f.c_a) < 1e-14, "Eq. (20a): {} vs {}", v(p), f.c_a);
+        assert!(rel(dvdp * 1e-6, f.dcdp) < 1e-12, "dV/dP: {dvdp}");
+        // K' = 1 + 2 ρ c (dc/dp) is d(ρc²)/dp along the isentrope, since dρ/dp = 1/c²
+        assert!(rel(f.kprime, 1.0 + 2.0 * 772.5 * v(p) * dvdp * 1e-6) < 1e-12);
+    }
+
     #[test]
     fn diesel_table_loads_and_holds_the_anchor() {
         let t = Table::load(&diesel_path(), OffTable::Error).unwrap();
@@ -1178,30 +1243,27 @@ mod tests {
         let (p, c) = t.eval(diesel::RHO_A, 0.0).unwrap();
         assert_eq!(p, diesel::P_A, "50 bar exactly at 772.5 kg/m^3");
         let f = diesel::fit();
-        assert!(rel(c, f.c_a) < 1e-7);
+        // the node's c is printed to 1e-4 m/s
         println!(
-            "Diesel 100 °C, 50 bar: rho0 = {:.2} kg/m^3 (API {:.1}), c = {:.2} m/s, K_s = {:.1} MPa, K' = {:.3}",
-            f.rho0 * 1000.0,
-            141.5 / f.rho0 - 131.5,
+            "Diesel 50-bar node: c = {c} m/s, generator {:.7} m/s, |diff| {:.1e} (bound 5e-5)",
             f.c_a,
-            f.k_a / 1e6,
-            f.kprime
+            (c - f.c_a).abs()
         );
-        // range: about 1 bar to about 2000 bar
+        assert!((c - f.c_a).abs() <= 5e-5);
+        // range: 1 bar to 2000 bar
         let (lo, hi) = t.rho_range();
         assert_eq!(t.eval(lo, 0.0).unwrap().0, 1e5);
         assert_eq!(t.eval(hi, 0.0).unwrap().0, 2e8);
         // c^2 = dp/drho along the table, checked between nodes
+        let mut worst = 0.0_f64;
         for &r in &[772.3, 775.0, 790.0, 820.0, 850.0] {
             let h = 1e-4;
             let dpdr = (t.eval(r + h, 0.0).unwrap().0 - t.eval(r - h, 0.0).unwrap().0) / (2.0 * h);
             let c = t.eval(r, 0.0).unwrap().1;
-            assert!(
-                rel(dpdr, c * c) < 2e-3,
-                "rho {r}: dp/drho {dpdr} vs c^2 {}",
-                c * c
-            );
+            worst = worst.max(rel(dpdr, c * c));
         }
+        println!("Diesel table: max rel |dp/drho - c^2| between nodes {worst:.2e} (bound 7e-4)");
+        assert!(worst < 7e-4, "dp/drho vs c^2: {worst}");
         // between nodes the table reproduces the closed form it was built from
         let ps = diesel::pressures();
         let (mut ep, mut ec) = (0.0_f64, 0.0_f64);
@@ -1217,14 +1279,8 @@ mod tests {
             }
         }
         println!(
-            "Diesel table vs its closed form between nodes: max |dp|/(rho c^2) {ep:.2e}, max rel err c {ec:.2e}"
+            "Diesel table vs its closed form between nodes: max |dp|/(rho c^2) {ep:.2e}, max rel err c {ec:.2e} (bounds 4e-6, 8e-6)"
         );
-        assert!(ep < 1e-5 && ec < 1e-5);
-        // node count within 30-60
-        let n = diesel::pressures().len();
-        assert!((30..=60).contains(&n));
-        // plausibility of the anchor values: c about 1.1 km/s, K about 0.9 GPa
-        assert!((1000.0..1200.0).contains(&c));
-        assert!((f.kprime - 11.0).abs() < 2.0);
+        assert!(ep < 4e-6 && ec < 8e-6, "{ep:e} {ec:e}");
     }
 }
