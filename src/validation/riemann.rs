@@ -260,8 +260,16 @@ mod tests {
         ExactRiemann::new(prim(1.0, 0.0, 1.0), prim(0.125, 0.0, 0.1), G).unwrap()
     }
 
-    /// Check (p*, u*, rho*L, rho*R) against Toro Table 4.2 (gamma = 1.4).
-    fn check(l: Primitive, r: Primitive, published: [f64; 4], tol: f64) {
+    /// Half a unit in the last digit of a printed number: the tolerance of a comparison with a
+    /// value published to those digits.
+    fn half_unit(printed: &str) -> f64 {
+        let decimals = printed.split('.').nth(1).map_or(0, str::len);
+        0.5 * 10f64.powi(-(decimals as i32))
+    }
+
+    /// Check (p*, u*, rho*L, rho*R) against Toro's Table 4.2 (exact solutions of the tests of
+    /// Table 4.1, γ = 1.4), each to half a unit in the last printed digit.
+    fn check(test: u32, l: Primitive, r: Primitive, published: [&str; 4]) {
         let s = ExactRiemann::new(l, r, G).unwrap();
         let got = [
             s.p_star(),
@@ -270,45 +278,106 @@ mod tests {
             s.rho_star_right(),
         ];
         for (i, name) in ["p*", "u*", "rho*L", "rho*R"].iter().enumerate() {
-            rel(got[i], published[i], tol, name);
+            let (value, tol) = (
+                published[i].parse::<f64>().unwrap(),
+                half_unit(published[i]),
+            );
+            println!(
+                "Toro test {test} {name}: {:.8} vs published {} (|diff| {:.1e}, bound {tol:.0e})",
+                got[i],
+                published[i],
+                (got[i] - value).abs()
+            );
+            near(got[i], value, tol, name);
         }
     }
 
     #[test]
     fn toro_test1_sod() {
-        let published = [0.30313, 0.92745, 0.42632, 0.26557];
-        check(prim(1.0, 0.0, 1.0), prim(0.125, 0.0, 0.1), published, 2e-5);
+        let published = ["0.30313", "0.92745", "0.42632", "0.26557"];
+        check(1, prim(1.0, 0.0, 1.0), prim(0.125, 0.0, 0.1), published);
     }
 
     #[test]
     fn toro_test2_123() {
-        let s = ExactRiemann::new(prim(1.0, -2.0, 0.4), prim(1.0, 2.0, 0.4), G).unwrap();
-        // Published to 3-4 significant digits: half a unit in the last digit.
-        near(s.p_star(), 0.00189, 5e-6, "p*");
-        near(s.u_star(), 0.0, 1e-4, "u*");
-        near(s.rho_star_left(), 0.02185, 5e-6, "rho*L");
-        near(s.rho_star_right(), 0.02185, 5e-6, "rho*R");
+        let published = ["0.00189", "0.00000", "0.02185", "0.02185"];
+        check(2, prim(1.0, -2.0, 0.4), prim(1.0, 2.0, 0.4), published);
     }
 
     #[test]
     fn toro_test3() {
         let (l, r) = (prim(1.0, 0.0, 1000.0), prim(1.0, 0.0, 0.01));
-        check(l, r, [460.894, 19.5975, 0.57506, 5.99924], 1e-4);
+        check(3, l, r, ["460.894", "19.5975", "0.57506", "5.99924"]);
     }
 
     #[test]
     fn toro_test4() {
         let (l, r) = (prim(1.0, 0.0, 0.01), prim(1.0, 0.0, 100.0));
-        check(l, r, [46.0950, -6.19633, 5.99242, 0.57511], 1e-4);
+        check(4, l, r, ["46.0950", "-6.19633", "5.99242", "0.57511"]);
     }
 
+    /// Test 5 is the collision of the shocks of tests 3 and 4; Table 4.1 prints its data as
+    /// their star states rounded to six digits, but Table 4.2's solution is that of the
+    /// unrounded states (with the rounded data p* = 1691.647, 4e-6 off the printed 1691.64, and
+    /// u* = 8.68977). So the data are taken from the solver's own tests 3 and 4, themselves
+    /// checked above to the printed digits.
     #[test]
     fn toro_test5() {
-        let (l, r) = (
-            prim(5.99924, 19.5975, 460.894),
-            prim(5.99242, -6.19633, 46.0950),
-        );
-        check(l, r, [1691.64, 8.68975, 14.2823, 31.0426], 1e-4);
+        let t3 = ExactRiemann::new(prim(1.0, 0.0, 1000.0), prim(1.0, 0.0, 0.01), G).unwrap();
+        let t4 = ExactRiemann::new(prim(1.0, 0.0, 0.01), prim(1.0, 0.0, 100.0), G).unwrap();
+        let l = prim(t3.rho_star_right(), t3.u_star(), t3.p_star());
+        let r = prim(t4.rho_star_left(), t4.u_star(), t4.p_star());
+        check(5, l, r, ["1691.64", "8.68975", "14.2823", "31.0426"]);
+    }
+
+    /// The data of Toro's tests 1–5 (Table 4.1).
+    fn toro_tests() -> [(Primitive, Primitive); 5] {
+        [
+            (prim(1.0, 0.0, 1.0), prim(0.125, 0.0, 0.1)),
+            (prim(1.0, -2.0, 0.4), prim(1.0, 2.0, 0.4)),
+            (prim(1.0, 0.0, 1000.0), prim(1.0, 0.0, 0.01)),
+            (prim(1.0, 0.0, 0.01), prim(1.0, 0.0, 100.0)),
+            (
+                prim(5.99924, 19.5975, 460.894),
+                prim(5.99242, -6.19633, 46.0950),
+            ),
+        ]
+    }
+
+    /// p* is the root of Toro's Eq. (4.5), f_L(p*) + f_R(p*) + (u_R − u_L) = 0: the residual is
+    /// at round-off, |res| ≤ 8 ε (|f_L| + |f_R| + |Δu|) (the solver stops at 4 ε); and the
+    /// star velocity seen from the left, u_L − f_L(p*), and from the right, u_R + f_R(p*)
+    /// (Toro Eqs. (4.8)–(4.9)), agree to the same round-off.
+    #[test]
+    fn star_pressure_is_the_root_and_both_sides_agree_on_u_star() {
+        for (k, (l, r)) in toro_tests().into_iter().enumerate() {
+            let s = ExactRiemann::new(l, r, G).unwrap();
+            let p = s.p_star();
+            let (fl, _) = f_k(p, &l, (G * l.p / l.rho).sqrt(), G);
+            let (fr, _) = f_k(p, &r, (G * r.p / r.rho).sqrt(), G);
+            let du = r.u - l.u;
+            let scale = fl.abs() + fr.abs() + du.abs();
+            let res = fl + fr + du;
+            let (ul, ur) = (l.u - fl, r.u + fr);
+            println!(
+                "Toro test {}: residual {res:.2e} = {:.2} ε·scale, u*L − u*R = {:.2e} = {:.2} ε·scale (bounds 8)",
+                k + 1,
+                res.abs() / (f64::EPSILON * scale),
+                ul - ur,
+                (ul - ur).abs() / (f64::EPSILON * scale),
+            );
+            assert!(
+                res.abs() <= 8.0 * f64::EPSILON * scale,
+                "test {}: {res:e}",
+                k + 1
+            );
+            assert!(
+                (ul - ur).abs() <= 8.0 * f64::EPSILON * scale,
+                "test {}",
+                k + 1
+            );
+            assert!((s.u_star() - 0.5 * (ul + ur)).abs() <= 4.0 * f64::EPSILON * scale);
+        }
     }
 
     #[test]
@@ -317,26 +386,28 @@ mod tests {
         assert_eq!(s.at(0.1, t, x0), prim(1.0, 0.0, 1.0));
         assert_eq!(s.at(0.95, t, x0), prim(0.125, 0.0, 0.1));
         let (sl, sr) = (s.at(0.6, t, x0), s.at(0.8, t, x0));
-        rel(sl.rho, 0.42632, 2e-5, "rho at x=0.6");
-        rel(sr.rho, 0.26557, 2e-5, "rho at x=0.8");
+        // Toro Table 4.2, to half a unit in the printed digit
+        near(sl.rho, 0.42632, 5e-6, "rho at x=0.6");
+        near(sr.rho, 0.26557, 5e-6, "rho at x=0.8");
         for w in [sl, sr] {
-            rel(w.u, 0.92745, 2e-5, "u* in star region");
-            rel(w.p, 0.30313, 2e-5, "p* in star region");
+            near(w.u, 0.92745, 5e-6, "u* in star region");
+            near(w.p, 0.30313, 5e-6, "p* in star region");
         }
     }
 
     #[test]
     fn sod_shock_position() {
-        // Published Sod shock speed S = 1.75216 (6 digits => position to ~1e-6).
+        // Published Sod shock speed S = 1.75216: half a unit in its last digit moves the shock
+        // by 1e-6 at t = 0.2, so the state changes between 1.5e-6 behind and 1.5e-6 ahead.
         let (s, t, x0) = (sod(), 0.2, 0.5);
         let x_shock = x0 + 1.75216 * t;
-        rel(
-            s.at(x_shock - 1e-4, t, x0).rho,
+        near(
+            s.at(x_shock - 1.5e-6, t, x0).rho,
             0.26557,
-            2e-5,
+            5e-6,
             "rho behind shock",
         );
-        assert_eq!(s.at(x_shock + 1e-4, t, x0), prim(0.125, 0.0, 0.1));
+        assert_eq!(s.at(x_shock + 1.5e-6, t, x0), prim(0.125, 0.0, 0.1));
     }
 
     #[test]
