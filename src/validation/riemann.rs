@@ -345,7 +345,7 @@ mod tests {
     }
 
     /// p* is the root of Toro's Eq. (4.5), f_L(p*) + f_R(p*) + (u_R − u_L) = 0: the residual is
-    /// at round-off, |res| ≤ 8 ε (|f_L| + |f_R| + |Δu|) (the solver stops at 4 ε); and the
+    /// at round-off, |res| ≤ 2 ε (|f_L| + |f_R| + |Δu|) (measured ≤ 0.5 ε) ; and the
     /// star velocity seen from the left, u_L − f_L(p*), and from the right, u_R + f_R(p*)
     /// (Toro Eqs. (4.8)–(4.9)), agree to the same round-off.
     #[test]
@@ -360,23 +360,23 @@ mod tests {
             let res = fl + fr + du;
             let (ul, ur) = (l.u - fl, r.u + fr);
             println!(
-                "Toro test {}: residual {res:.2e} = {:.2} ε·scale, u*L − u*R = {:.2e} = {:.2} ε·scale (bounds 8)",
+                "Toro test {}: residual {res:.2e} = {:.2} ε·scale, u*L − u*R = {:.2e} = {:.2} ε·scale (bounds 2)",
                 k + 1,
                 res.abs() / (f64::EPSILON * scale),
                 ul - ur,
                 (ul - ur).abs() / (f64::EPSILON * scale),
             );
             assert!(
-                res.abs() <= 8.0 * f64::EPSILON * scale,
+                res.abs() <= 2.0 * f64::EPSILON * scale,
                 "test {}: {res:e}",
                 k + 1
             );
             assert!(
-                (ul - ur).abs() <= 8.0 * f64::EPSILON * scale,
+                (ul - ur).abs() <= 2.0 * f64::EPSILON * scale,
                 "test {}",
                 k + 1
             );
-            assert!((s.u_star() - 0.5 * (ul + ur)).abs() <= 4.0 * f64::EPSILON * scale);
+            assert!((s.u_star() - 0.5 * (ul + ur)).abs() <= 2.0 * f64::EPSILON * scale);
         }
     }
 

@@ -293,7 +293,8 @@ mod tests {
     }
 
     /// Toro's tests 1–5 (Table 4.1, γ = 1.4) with p∞ = 0: the star state and the sampled
-    /// profile at 401 points agree with the ideal-gas solver to 1e-9 relative.
+    /// profile at 401 points agree with the ideal-gas solver to 1e-14 relative (measured ≤ 2.3e-16;
+    /// the ideal-gas solver stops its Newton iteration at |Δp| < 1e-14 p).
     #[test]
     fn reduces_to_the_ideal_gas_solver_on_toros_tests() {
         let tests = [
@@ -327,12 +328,11 @@ mod tests {
                 st(r[0], r[1], r[2], 1.4, 0.0),
             )
             .unwrap();
+            let worst = std::cell::Cell::new(0.0_f64);
             let close = |a: f64, b: f64, what: &str| {
-                assert!(
-                    (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
-                    "test {}: {what} {a} vs ideal {b}",
-                    k + 1
-                );
+                let e = (a - b).abs() / (1.0 + b.abs());
+                worst.set(worst.get().max(e));
+                assert!(e <= 1e-14, "test {}: {what} {a} vs ideal {b}", k + 1);
             };
             close(s.p_star(), ideal.p_star(), "p*");
             close(s.u_star(), ideal.u_star(), "u*");
@@ -351,11 +351,17 @@ mod tests {
                 close(a.u, b.u, &format!("u at x = {x}"));
                 close(a.p, b.p, &format!("p at x = {x}"));
             }
+            println!(
+                "Toro test {} with p_inf = 0: max |stiff − ideal|/(1 + |ideal|) {:.1e}",
+                k + 1,
+                worst.get()
+            );
         }
     }
 
     /// Mass, momentum and energy fluxes balance across a shock moving at speed s:
-    /// [ρ(u − s)] = 0, [ρ u (u − s) + p] = 0, [ρ E (u − s) + p u] = 0 with E = e + u²/2.
+    /// [ρ(u − s)] = 0, [ρ u (u − s) + p] = 0, [ρ E (u − s) + p u] = 0 with E = e + u²/2, to
+    /// round-off: 1e-14 of each flux's scale (measured ≤ 2.4e-15).
     fn rankine_hugoniot(a: &StiffState, b_rho: f64, b_u: f64, b_p: f64, s: f64) {
         let b = StiffState {
             rho: b_rho,
@@ -375,8 +381,12 @@ mod tests {
             (a.rho * (a.energy() + 0.5 * a.u * a.u) * (a.u - s)).abs() + (a.pbar() * a.u).abs(),
         ];
         for i in 0..3 {
+            println!(
+                "Rankine-Hugoniot flux {i}: |jump|/scale {:.1e}",
+                (fa[i] - fb[i]).abs() / scale[i]
+            );
             assert!(
-                (fa[i] - fb[i]).abs() <= 1e-9 * scale[i],
+                (fa[i] - fb[i]).abs() <= 1e-14 * scale[i],
                 "flux {i}: {} vs {} (scale {})",
                 fa[i],
                 fb[i],
@@ -418,19 +428,26 @@ mod tests {
         let inv = |w: &StiffState| w.u + 2.0 * w.sound_speed() / (w.gamma - 1.0);
         let ent = |w: &StiffState| w.pbar() / w.rho.powf(w.gamma);
         let star_l = st(s.rho_star_left(), us, ps, 4.4, 6e8);
-        assert!((inv(&star_l) - inv(&water)).abs() < 1e-9 * inv(&water));
-        assert!((ent(&star_l) / ent(&water) - 1.0).abs() < 1e-9);
+        let (mut d_inv, mut d_ent, mut d_char) = (0.0_f64, 0.0_f64, 0.0_f64);
+        d_inv = d_inv.max((inv(&star_l) / inv(&water) - 1.0).abs());
+        d_ent = d_ent.max((ent(&star_l) / ent(&water) - 1.0).abs());
         let (head, tail) = (-water.sound_speed(), us - star_l.sound_speed());
         assert!(head < tail && tail < us);
         for i in 1..10 {
             let xi = head + (tail - head) * i as f64 / 10.0;
             let m = s.sample(xi);
             let w = st(m.rho, m.u, m.p, 4.4, 6e8);
-            assert!((inv(&w) - inv(&water)).abs() < 1e-9 * inv(&water), "{m:?}");
-            assert!((ent(&w) / ent(&water) - 1.0).abs() < 1e-9, "{m:?}");
+            d_inv = d_inv.max((inv(&w) / inv(&water) - 1.0).abs());
+            d_ent = d_ent.max((ent(&w) / ent(&water) - 1.0).abs());
             // inside a fan the characteristic speed u − a equals ξ
-            assert!((w.u - w.sound_speed() - xi).abs() < 1e-6 * water.sound_speed());
+            d_char = d_char.max((w.u - w.sound_speed() - xi).abs() / water.sound_speed());
         }
+        println!("water fan: max rel change of u + 2a/(γ−1) {d_inv:.1e}, of p̄/ρ^γ {d_ent:.1e}, |u − a − ξ|/a_L {d_char:.1e}");
+        // round-off of ρ^γ and the sound speed: measured ≤ 4.4e-16
+        assert!(
+            d_inv < 1e-14 && d_ent < 1e-14 && d_char < 1e-14,
+            "{d_inv:e} {d_ent:e} {d_char:e}"
+        );
     }
 
     /// A liquid shock (both sides stiffened, shock into the right) satisfies Rankine–Hugoniot
@@ -463,5 +480,65 @@ mod tests {
             st(1000.0, 1500.0, 1e5, 4.4, 6e8)
         )
         .is_err());
+    }
+
+    /// p* is the root of f_L(p) + f_R(p) + (u_R − u_L) = 0 (Toro Eq. (4.5) in p̄ per side):
+    /// the residual is at round-off, |res| ≤ 2 ε (|f_L| + |f_R| + |Δu|) (measured ≤ 0.5 ε), and the contact
+    /// velocity from the left, u_L − f_L(p*), and from the right, u_R + f_R(p*), agree to the
+    /// same round-off. Checked on the water–air tube of Saurel & Abgrall (1999), the liquid
+    /// shock of the next test and Toro's tests 1–5 with p∞ = 0.
+    #[test]
+    fn star_pressure_is_the_root_and_both_sides_agree_on_u_star() {
+        let mut cases = vec![
+            (
+                "water-air",
+                st(1000.0, 0.0, 1e9, 4.4, 6e8),
+                st(50.0, 0.0, 1e5, 1.4, 0.0),
+            ),
+            (
+                "liquid shock",
+                st(1100.0, 0.0, 5e8, 4.4, 6e8),
+                st(1000.0, 0.0, 1e5, 6.1, 2e8),
+            ),
+        ];
+        let toro = [
+            ([1.0, 0.0, 1.0], [0.125, 0.0, 0.1]),
+            ([1.0, -2.0, 0.4], [1.0, 2.0, 0.4]),
+            ([1.0, 0.0, 1000.0], [1.0, 0.0, 0.01]),
+            ([1.0, 0.0, 0.01], [1.0, 0.0, 100.0]),
+            ([5.99924, 19.5975, 460.894], [5.99242, -6.19633, 46.0950]),
+        ];
+        for (k, (l, r)) in toro.iter().enumerate() {
+            let name = ["Toro 1", "Toro 2", "Toro 3", "Toro 4", "Toro 5"][k];
+            cases.push((
+                name,
+                st(l[0], l[1], l[2], 1.4, 0.0),
+                st(r[0], r[1], r[2], 1.4, 0.0),
+            ));
+        }
+        for (name, l, r) in cases {
+            let s = StiffRiemann::new(l, r).unwrap();
+            let p = s.p_star();
+            let ((fl, _), (fr, _)) = (f_k(p, &l), f_k(p, &r));
+            let du = r.u - l.u;
+            let scale = fl.abs() + fr.abs() + du.abs();
+            let res = fl + fr + du;
+            let (ul, ur) = (l.u - fl, r.u + fr);
+            println!(
+                "{name}: p* = {p:.6e}, residual {res:.2e} = {:.2} ε·scale, u*L − u*R = {:.2e} = {:.2} ε·scale (bounds 2)",
+                res.abs() / (f64::EPSILON * scale),
+                ul - ur,
+                (ul - ur).abs() / (f64::EPSILON * scale)
+            );
+            assert!(
+                res.abs() <= 2.0 * f64::EPSILON * scale,
+                "{name}: residual {res:e}"
+            );
+            assert!(
+                (ul - ur).abs() <= 2.0 * f64::EPSILON * scale,
+                "{name}: {ul} vs {ur}"
+            );
+            assert!((s.u_star() - 0.5 * (ul + ur)).abs() <= 2.0 * f64::EPSILON * scale);
+        }
     }
 }
