@@ -74,23 +74,31 @@ mod tests {
 
     #[test]
     fn stiffened_round_trip_u_p() {
+        let (mut wp, mut wc, mut wu) = (0.0_f64, 0.0_f64, 0.0_f64);
         for &(gamma, p_inf) in &[(4.4, 6.0e8), (5.0 / 3.0, 0.0), (1.4, 0.0), (6.1, 2.0e9)] {
             for &rho in &[1.0, 22.4, 772.5, 1000.0] {
                 for &p in &[1.0e5, 5.0e6, 1.0e8] {
                     let u = stiffened_u_from_p(gamma, p_inf, rho, p);
                     let (p2, cs) = stiffened_p_cs(gamma, p_inf, rho, u);
+                    // cancellation in (γ−1)ρu − γp∞ costs up to γp∞/p ulps
                     assert!(
-                        rel(p2, p) < 1e-9,
+                        rel(p2, p) < 3e-14,
                         "gamma {gamma} p_inf {p_inf}: {p2} vs {p}"
                     );
                     let c_expect = (gamma * (p + p_inf) / rho).sqrt();
-                    assert!(rel(cs, c_expect) < 1e-9);
+                    assert!(rel(cs, c_expect) < 1e-15);
                     // and back again
                     let u2 = stiffened_u_from_p(gamma, p_inf, rho, p2);
-                    assert!(rel(u2, u) < 1e-12);
+                    assert!(rel(u2, u) < 1e-15);
+                    wp = wp.max(rel(p2, p));
+                    wc = wc.max(rel(cs, c_expect));
+                    wu = wu.max(rel(u2, u));
                 }
             }
         }
+        println!(
+            "stiffened round trip: max rel err p {wp:.1e}, c {wc:.1e}, u {wu:.1e} (bounds 3e-14, 1e-15, 1e-15)"
+        );
     }
 
     #[test]
@@ -127,7 +135,12 @@ mod tests {
             stiffened_p_cs(gamma, p_inf, r, e).0
         };
         let dp_drho = (step(1.0) - step(-1.0)) / (2.0 * h);
-        assert!(rel(dp_drho, cs * cs) < 1e-5, "{dp_drho} vs {}", cs * cs);
+        // the central difference's truncation (γ−1)(γ−2)/6 (h/ρ)² = 1.36e-6 dominates
+        println!(
+            "stiffened (dp/drho)_s vs c^2: rel err {:.2e} (bound 2e-6)",
+            rel(dp_drho, cs * cs)
+        );
+        assert!(rel(dp_drho, cs * cs) < 2e-6, "{dp_drho} vs {}", cs * cs);
     }
 
     /// Water as a stiffened gas, γ = 4.4, p∞ = 6·10⁸ Pa: the parameters of
@@ -145,8 +158,7 @@ mod tests {
         println!("water stiffened gas: c = {cs:.3} m/s (formula {by_hand:.3} m/s)");
         assert!(rel(p2, p) < 1e-9);
         assert!(rel(cs, by_hand) < 1e-12);
-        assert!((cs - 1624.94).abs() < 0.01);
-        assert!((cs - 1625.0).abs() < 1.0, "c ≈ 1625 m/s");
+        assert!((cs - 1624.94).abs() < 0.005, "1624.94 to half a unit");
     }
 
     #[test]
@@ -159,7 +171,8 @@ mod tests {
 
     #[test]
     fn tait_c2_is_finite_difference_dp_drho() {
-        // Barotropic, so constant entropy means just along p(ρ).
+        // Barotropic, so constant entropy means just along p(ρ). The central difference's
+        // truncation (γ−1)(γ−2)/6 (h/ρ)² is 5e-10 for γ = 7 and 1.6e-9 for γ = 11.3.
         for &(rho0, c0, gamma, p0) in &[
             (1000.0, 1480.0, 7.0, 1.0e5),
             (1000.0, 40.0, 7.0, 0.0),
@@ -172,7 +185,11 @@ mod tests {
                 let (pm, _) = tait_p_cs(rho0, c0, gamma, p0, rho - h);
                 let (_, cs) = tait_p_cs(rho0, c0, gamma, p0, rho);
                 let fd = (pp - pm) / (2.0 * h);
-                assert!(rel(fd, cs * cs) < 1e-6, "rho {rho}: {fd} vs {}", cs * cs);
+                println!(
+                    "Tait rho {rho}: FD rel err {:.2e} (bound 2.5e-9)",
+                    rel(fd, cs * cs)
+                );
+                assert!(rel(fd, cs * cs) < 2.5e-9, "rho {rho}: {fd} vs {}", cs * cs);
             }
         }
     }
