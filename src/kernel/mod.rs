@@ -183,17 +183,25 @@ mod tests {
         s
     }
 
+    /// ∫ W dV = 1 for every kernel, dimension and H. The bound is the midpoint rule's own
+    /// O(dr²) error at 200 000 shells (measured ≤ 1.9e-11, Wendland C4 in 2-D).
     #[test]
-    fn normalisation_to_1e6() {
+    fn normalisation() {
+        let mut worst = 0.0_f64;
         for kind in ALL {
             for dim in 1..=3 {
                 let k = Kernel::new(kind, dim);
                 for h in [0.37, 1.0, 2.5] {
                     let s = integral(&k, h);
-                    assert!((s - 1.0).abs() < 1e-6, "{kind:?} {dim}-D H={h}: ∫W = {s}");
+                    worst = worst.max((s - 1.0).abs());
+                    assert!(
+                        (s - 1.0).abs() < 2.8e-11,
+                        "{kind:?} {dim}-D H={h}: ∫W = {s}"
+                    );
                 }
             }
         }
+        println!("kernels: max |∫W dV − 1| = {worst:.1e} (bound 2.8e-11)");
     }
 
     #[test]
@@ -212,8 +220,11 @@ mod tests {
         }
     }
 
+    /// F·r = dW/dr against a central difference with step e = 1e-6 H, whose round-off,
+    /// ≈ ε/1e-6 = 2.2e-10 of W(0)/H, dominates (truncation ~ e² ≈ 1e-12): measured ≤ 3.4e-10.
     #[test]
     fn f_matches_finite_difference_of_w() {
+        let mut worst = 0.0_f64;
         for kind in ALL {
             for dim in 1..=3 {
                 let k = Kernel::new(kind, dim);
@@ -224,18 +235,23 @@ mod tests {
                     let dw = (k.eval(r + e, h).0 - k.eval(r - e, h).0) / (2.0 * e);
                     let f = k.eval(r, h).1;
                     let scale = k.eval(0.0, h).0 / h;
+                    worst = worst.max((f * r - dw).abs() / scale);
                     assert!(
-                        (f * r - dw).abs() < 1e-6 * scale,
+                        (f * r - dw).abs() < 5e-10 * scale,
                         "{kind:?} {dim}-D r={r}: F·r={} dW/dr={dw}",
                         f * r
                     );
                 }
             }
         }
+        println!("kernels: max |F·r − dW/dr| / (W(0)/H) = {worst:.1e} (bound 5e-10)");
     }
 
+    /// The SIMD lanes evaluate the same formulas as the scalar path: agreement to 1e-15 of
+    /// 1 + |W| + |F| (a few ulps, as mul_add may or may not fuse; measured ≤ 2.5e-16).
     #[test]
     fn simd_matches_scalar_for_awkward_lengths() {
+        let mut worst = 0.0_f64;
         for kind in ALL {
             for dim in 1..=3 {
                 let k = Kernel::new(kind, dim);
@@ -251,7 +267,11 @@ mod tests {
                     k.eval_batch::<f64x4>(&r, &inv_h, &mut w4, &mut f4);
                     k.eval_batch::<crate::simd::F64x8>(&r, &inv_h, &mut w8, &mut f8);
                     for i in 0..n {
-                        let tol = 1e-14 * (1.0 + w1[i].abs() + f1[i].abs());
+                        let scale = 1.0 + w1[i].abs() + f1[i].abs();
+                        let tol = 1e-15 * scale;
+                        for d in [w1[i] - w4[i], f1[i] - f4[i], w1[i] - w8[i], f1[i] - f8[i]] {
+                            worst = worst.max(d.abs() / scale);
+                        }
                         assert!((w1[i] - w4[i]).abs() <= tol, "{kind:?} n={n} i={i}");
                         assert!((f1[i] - f4[i]).abs() <= tol, "{kind:?} n={n} i={i}");
                         assert!((w1[i] - w8[i]).abs() <= tol, "{kind:?} x8 n={n} i={i}");
@@ -260,5 +280,6 @@ mod tests {
                 }
             }
         }
+        println!("kernels: max SIMD − scalar / (1 + |W| + |F|) = {worst:.1e} (bound 1e-15)");
     }
 }
