@@ -743,3 +743,137 @@ fn summary_reports_only_the_physics_in_use() {
         );
     }
 }
+
+/// Σ m (v·a + du/dt) and Σ m a (per axis) of one right-hand side of `sim`'s state, relative
+/// to Σ m (|v·a| + |du/dt|) and Σ m |a|: the rates of change of the total energy and momentum.
+fn energy_momentum_rates(sim: &mut Simulation) -> (f64, [f64; 3]) {
+    let mut out = RhsOutput::default();
+    sim.rhs(None, &mut out);
+    let dim = sim.dim();
+    let m = sim.store.get(Field::M);
+    let (mut de, mut de_scale, mut dp_scale) = (0.0, 0.0, 0.0);
+    let mut dp = [0.0; 3];
+    for i in 0..m.len() {
+        let mut va = 0.0;
+        let mut a2 = 0.0;
+        for d in 0..dim {
+            let a = out.a[d][i];
+            va += sim.store.get(Field::vel(d))[i] * a;
+            a2 += a * a;
+            dp[d] += m[i] * a;
+        }
+        de += m[i] * (va + out.du[i]);
+        de_scale += m[i] * (va.abs() + out.du[i].abs());
+        dp_scale += m[i] * a2.sqrt();
+    }
+    (de / de_scale, dp.map(|x| x / dp_scale))
+}
+
+/// One right-hand side conserves the total energy Σ m (½v² + u) and the momentum Σ m v to
+/// round-off (paper §1.1: the symmetric Euler and energy equations; Monaghan 1992 eq. 4.1–4.2
+/// for the artificial viscosity; the viscous heating is −½ v_ij · the pair's viscous force, so
+/// the nested operator conserves energy exactly too): Σ m (v·a + du/dt) = 0 and Σ m a = 0 on
+/// jiggled scenes, for every density method, with and without artificial viscosity, constant
+/// and variable support, 1-, 2- and 3-D, two fluids (both pressure rules), physical viscosity
+/// (both operators), density diffusion. Free-slip (mirror) walls conserve the energy exactly as
+/// well, and the momentum along the periodic axes; the wall force changes the normal momentum,
+/// so that is not checked. Left out, because they do not conserve the energy: no-slip walls
+/// (the ghosts' reversed tangential velocity: a rate of ~1e-3 relative, measured), and a body
+/// force (it does the work Σ m v·g).
+/// Bound 1e-15 on both relative rates (4.5 ε; largest measured 2.0e-16 each): what is left is
+/// the round-off of the pair sums.
+#[test]
+fn energy_and_momentum_conserved_by_one_rhs() {
+    use jetsph::config::{Viscosity, ViscousOperator};
+    let visc = |l: &mut LoadedScene, op: ViscousOperator| {
+        l.scene.hydro.viscous_operator = op;
+        for (k, f) in l.scene.fluids.iter_mut().enumerate() {
+            f.viscosity = Some(Viscosity {
+                shear: 0.02 * (k + 1) as f64,
+                bulk: 0.01,
+            });
+        }
+    };
+    // (label, scene, axes whose momentum is conserved)
+    let mut cases: Vec<(String, LoadedScene, usize)> = Vec::new();
+    for dim in 1..=3 {
+        let n = [60, 16, 8][dim - 1];
+        for dens in [
+            "summation",
+            "continuity",
+            "volume_evolved",
+            "volume_summation",
+        ] {
+            for av in [false, true] {
+                for sm in ["constant", "variable"] {
+                    cases.push((
+                        format!("{dim}-D periodic {dens} av={av} {sm}"),
+                        scene(dim, "periodic", dens, av, sm, n),
+                        dim,
+                    ));
+                }
+            }
+            cases.push((
+                format!("{dim}-D walls {dens} av=true variable"),
+                scene(dim, "wall", dens, true, "variable", n),
+                0,
+            ));
+        }
+        let dd = vec!["hydro.density_diffusion = { delta = 0.1 }".to_string()];
+        cases.push((
+            format!("{dim}-D periodic continuity + density diffusion"),
+            scene_set(dim, "periodic", "continuity", true, "variable", n, &dd),
+            dim,
+        ));
+        for op in [ViscousOperator::Split, ViscousOperator::Nested] {
+            for sm in ["constant", "variable"] {
+                let mut l = scene(dim, "periodic", "summation", true, sm, n);
+                visc(&mut l, op);
+                cases.push((format!("{dim}-D periodic viscous {op:?} {sm}"), l, dim));
+            }
+            let mut l = scene(dim, "wall", "summation", true, "constant", n);
+            visc(&mut l, op);
+            cases.push((format!("{dim}-D walls viscous {op:?}"), l, 0));
+        }
+    }
+    for mp in ["fraction_weighted", "partial_density"] {
+        for (b, axes) in [("periodic", 2), ("wall", 1)] {
+            for av in [false, true] {
+                cases.push((
+                    format!("2-D two fluids {b} {mp} av={av}"),
+                    two_fluid_scene(b, mp, av, 16),
+                    axes,
+                ));
+            }
+            for op in [ViscousOperator::Split, ViscousOperator::Nested] {
+                let mut l = two_fluid_scene(b, mp, true, 16);
+                visc(&mut l, op);
+                cases.push((format!("2-D two fluids {b} {mp} viscous {op:?}"), l, axes));
+            }
+        }
+    }
+    let bound = 1e-15;
+    let (mut worst_e, mut worst_p) = (0.0f64, 0.0f64);
+    for (tag, l, axes) in &cases {
+        let mut sim = Simulation::new(l).unwrap();
+        let n = sim.store.len() as f64;
+        let amp = 0.3 * n.powf(-1.0 / sim.dim() as f64);
+        jiggle(&mut sim, amp);
+        let (de, dp) = energy_momentum_rates(&mut sim);
+        let dp = dp[..*axes].iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let mom = if *axes > 0 {
+            format!("momentum rate {dp:.2e}")
+        } else {
+            "momentum not conserved (walls on every axis)".to_string()
+        };
+        println!("{tag}: energy rate {de:+.2e}, {mom} (bound {bound:.0e})");
+        assert!(de.abs() < bound, "{tag}: energy rate {de:e}");
+        assert!(dp < bound, "{tag}: momentum rate {dp:e}");
+        worst_e = worst_e.max(de.abs());
+        worst_p = worst_p.max(dp);
+    }
+    println!(
+        "{} scenes: largest energy rate {worst_e:.2e}, momentum rate {worst_p:.2e}, bound {bound:.0e}",
+        cases.len()
+    );
+}
