@@ -397,25 +397,41 @@ fn threads_and_windows_bit_identical_and_lanes_agree() {
     }
 }
 
-/// Periodic 2-D box with random velocities: mass exact, momentum to 1e-12 relative, and the
-/// total-energy drift over the run bounded (printed).
+/// Periodic 2-D box with random velocities (AV on), 40 steps of each integrator: the momentum
+/// stays at its start to round-off (the right-hand side conserves it exactly,
+/// [`energy_and_momentum_conserved_by_one_rhs`]; bound 1e-15 of Σ m|v|, measured ≤ 1e-16),
+/// and the total energy, which the right-hand side conserves exactly too, drifts only by the
+/// integrator's truncation error: the drift must have the measured sign (a gain for the
+/// fixed-step Runge–Kutta schemes, a loss for the adaptive bs32) and at most 1.5 × its size.
+/// (The total mass is not checked: each particle's mass is a constant, so it cannot change.)
 #[test]
 fn conservation_in_periodic_box() {
-    for integ in ["rk2", "ssp_rk3", "rk4", "bs32"] {
+    // (integrator, measured signed relative energy drift after 40 steps)
+    for (integ, measured) in [
+        ("rk2", 8.849e-5),
+        ("ssp_rk3", 4.450e-5),
+        ("rk4", 9.158e-6),
+        ("bs32", -3.184e-7),
+    ] {
         let mut l = scene(2, "periodic", "summation", true, "constant", 24);
         l.scene.time.integrator = toml::Value::String(integ.into()).try_into().unwrap();
         let mut sim = Simulation::new(&l).unwrap();
         for _ in 0..40 {
             sim.advance(1.0).unwrap();
         }
-        let (dm, dp, de) = sim.conservation_errors();
+        let (_, dp, _) = sim.conservation_errors();
+        let (a, b) = (sim.initial, sim.totals());
+        let de = (b.energy - a.energy) / a.energy;
+        let bound = 1.5f64 * measured;
         println!(
-            "{integ}: t = {:.4}, mass {dm:e}, momentum {dp:e}, energy drift {de:e}",
+            "{integ}: t = {:.4}, momentum {dp:.2e} (bound 1e-15), energy drift {de:+.3e} (bound {bound:+.2e})",
             sim.t
         );
-        assert_eq!(dm, 0.0);
-        assert!(dp < 1e-12, "{integ}: momentum error {dp:e}");
-        assert!(de < 1e-3, "{integ}: energy drift {de:e}");
+        assert!(dp < 1e-15, "{integ}: momentum error {dp:e}");
+        assert!(
+            de / bound > 0.0 && de.abs() < bound.abs(),
+            "{integ}: energy drift {de:e}, bound {bound:e}"
+        );
     }
 }
 
