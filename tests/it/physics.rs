@@ -893,3 +893,58 @@ fn energy_and_momentum_conserved_by_one_rhs() {
         cases.len()
     );
 }
+
+/// The Sedov–Taylor set-ups deposit exactly the blast energy E of their `[validation]` section
+/// (Sedov 1959; Kamm & Timmes 2007): the internal energy Σ m u of the set-up less that of the
+/// ambient gas (the particles at the lowest u) is E times the part of the blast inside the
+/// domain, ½ per mirror wall through the centre (`sedov_3d.toml`: an octant, E/8). The hot
+/// region's p = (γ − 1) E / volume and m = ρ × cell volume make this exact up to round-off
+/// (bound 1e-15 relative, 4.5 ε: a sum of 64 equal products; measured 2.2e-16 = 1 ε in both).
+/// Above the ambient's u the hot particles hold E less m_hot u_amb (−4e-8 and −2.5e-8
+/// relative: the ambient p = 1e-5 is "negligible", not zero); printed, not asserted.
+#[test]
+fn sedov_setups_deposit_the_blast_energy() {
+    use jetsph::config::{load, BoundaryKind, Validation};
+    for name in ["sedov_2d", "sedov_3d"] {
+        let l = load(
+            &crate::util::root().join(format!("configs/{name}.toml")),
+            &[],
+        )
+        .unwrap();
+        let Some(Validation::Sedov { center, energy, .. }) = &l.scene.validation else {
+            panic!("{name}: no Sedov validation section");
+        };
+        let d = &l.scene.domain;
+        let share: f64 = (0..l.scene.dim())
+            .map(|a| {
+                let on_wall = center[a] == d.min[a] || center[a] == d.max[a];
+                if on_wall && d.boundary[a] == BoundaryKind::Wall {
+                    0.5
+                } else {
+                    1.0
+                }
+            })
+            .product();
+        let sim = Simulation::new(&l).unwrap();
+        let (m, u) = (sim.store.get(Field::M), sim.store.get(Field::U));
+        let u_amb = u.iter().cloned().fold(f64::INFINITY, f64::min);
+        let hot: Vec<usize> = (0..u.len()).filter(|&i| u[i] > u_amb).collect();
+        // the total less the ambient particles' share, summed over the hot particles only: adding
+        // the ~4e4 ambient terms to the total first would round it by ~4e-12
+        let deposited: f64 = hot.iter().map(|&i| m[i] * u[i]).sum();
+        let want = share * energy;
+        let err = deposited / want - 1.0;
+        let excess: f64 = hot.iter().map(|&i| m[i] * (u[i] - u_amb)).sum();
+        println!(
+            "{name}: {} hot particles, deposited {deposited:.16} = {share} E (E = {energy}), \
+             relative error {err:+.2e} (bound 1e-15); above the ambient u: {:+.2e} relative",
+            hot.len(),
+            excess / want - 1.0
+        );
+        assert!(!hot.is_empty() && hot.len() < u.len() / 100, "{name}");
+        assert!(
+            err.abs() < 1e-15,
+            "{name}: deposited {deposited}, want {want}"
+        );
+    }
+}
