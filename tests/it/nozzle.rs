@@ -93,24 +93,47 @@ t_end = 1.0
     )
 }
 
+/// The flat profile injects ρ v A t (the buffer's cells cover the opening's area and t is a
+/// whole number of layers at v): in 2-D exactly, to the round-off of adding 640 particle masses
+/// one by one (measured +1.7e-14, bound ±2.5e-14); in 3-D to the error of the quarter disc's
+/// area that the set-up takes from a midpoint rule over 20,000 strips (`disc_moments_in_box`
+/// in src/sim.rs; the chord's √ edge singularity: measured +3.9e-8, signed bound 0 .. 5.8e-8).
+/// A parabolic profile's buffer carries ρ ∫ v dA too, but each streamline at distance r
+/// releases whole particles, those that crossed the wall: v(r) t / Δx rounded to the nearest
+/// integer (the buffer's slots sit at half spacings), an error of up to ½ particle per
+/// streamline of ~33 (2-D) or ~18 (3-D) layers, which averages over the 16 (2-D) or 20 (3-D)
+/// streamlines of the opening to a deterministic +0.31 % (2-D) and −0.56 % (3-D): signed
+/// bounds, 1.5 × the measured. The mass counting the injection is conserved to the round-off
+/// of summing ~1,700 masses whose total is 20 × the initial mass it is relative to (measured
+/// ≤ 3.7e-13, bound 5.5e-13).
 #[test]
 fn injected_mass_matches_the_flux() {
-    for dim in [2, 3] {
-        for profile in [
-            "{ kind = \"flat\" }",
+    // (dimension, profile, signed relative error: lower and upper bound)
+    for (dim, profile, lo, hi) in [
+        (2, "{ kind = \"flat\" }", -2.5e-14, 2.5e-14),
+        (2, "{ kind = \"parabolic\", edge_ratio = 0.5 }", 0.0, 4.7e-3),
+        (3, "{ kind = \"flat\" }", 0.0, 5.8e-8),
+        (
+            3,
             "{ kind = \"parabolic\", edge_ratio = 0.5 }",
-        ] {
-            let (got, want, dm) = injected(dim, profile);
-            println!("{dim}-D nozzle {profile}: injected {got:.6e}, ρ v̄ A t = {want:.6e} (kg/m in 2-D, kg in 3-D), error {:.3} %, mass error {dm:e}", 100.0 * (got / want - 1.0));
-            assert!(
-                (got / want - 1.0).abs() < 0.01,
-                "{dim}-D {profile}: injected {got} vs {want}"
-            );
-            // exact bookkeeping; what remains is the round-off of summing the masses
-            assert!(
-                dm < 1e-10,
-                "{dim}-D {profile}: mass not conserved counting injection: {dm:e}"
-            );
-        }
+            -8.3e-3,
+            0.0,
+        ),
+    ] {
+        let (got, want, dm) = injected(dim, profile);
+        let err = got / want - 1.0;
+        println!(
+            "{dim}-D nozzle {profile}: injected {got:.6e}, ρ v̄ A t = {want:.6e} (kg/m in 2-D, \
+             kg in 3-D), error {err:+.3e} (bounds {lo:+.2e} .. {hi:+.2e}), mass error {dm:.2e} \
+             (bound 5.5e-13)"
+        );
+        assert!(
+            lo < err && err < hi,
+            "{dim}-D {profile}: injected {got} vs {want}: {err:+e}"
+        );
+        assert!(
+            dm < 5.5e-13,
+            "{dim}-D {profile}: mass not conserved counting injection: {dm:e}"
+        );
     }
 }
