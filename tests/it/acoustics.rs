@@ -70,36 +70,47 @@ fn run_to(sim: &mut Simulation, t: f64) {
     }
 }
 
+/// The air's sound speed, from the EOS object the simulation uses at the tube's undisturbed
+/// state, is the paper's Table 1 610 m/s to its last digit (|c − 610| < 0.5 m/s; √(γp/ρ) =
+/// 609.94). The right-moving half of the pulse travels at that c plus a signed error of at most
+/// 1.5 × the measured +0.77 % (bound 0 .. +1.15 %): ~0.1 % is the finite amplitude (a simple
+/// wave's crest moves at c + (γ+1)/2 u, u = ½ m/s: +0.11 %; measured +0.68 % at amplitude 0.1),
+/// the rest is the discrete pressure gradient's effective sound speed with 8 neighbours (H = 4 Δx),
+/// which a finer lattice at the same neighbour number does not remove (+0.83 % with 4000
+/// particles) and 12 neighbours does (+0.08 %).
 #[test]
 fn pulse_travels_at_610_m_per_s() {
-    let mut sim = Simulation::new(&tube(&format!(
-        "{{ kind = \"ideal_gas\", gamma = {GAMMA} }}"
-    )))
-    .unwrap();
-    let c = (GAMMA * P0 / RHO0).sqrt();
+    let l = tube(&format!("{{ kind = \"ideal_gas\", gamma = {GAMMA} }}"));
+    let mut sim = Simulation::new(&l).unwrap();
+    let air = &l.materials[0];
+    let u0 = sim.store.get(Field::U)[0];
+    let c = air.p_cs(l.scene.regions[0].rho, u0).1;
     let (t1, t2) = (1.0e-7, 5.0e-7);
     run_to(&mut sim, t1);
     let x1 = peak(&sim);
     run_to(&mut sim, t2);
     let x2 = peak(&sim);
     let speed = (x2 - x1) / (t2 - t1);
+    let err = speed / c - 1.0;
     println!(
-        "pulse speed {speed:.2} m/s, sound speed {c:.2} m/s (paper: 610), error {:.3} %",
-        100.0 * (speed / c - 1.0)
+        "EOS sound speed {c:.3} m/s (paper: 610, bound ±0.5), pulse speed {speed:.2} m/s, \
+         error {:+.3} % (bound 0 .. +1.15 %)",
+        100.0 * err
     );
+    assert!((c - 610.0).abs() < 0.5, "Table 1 air sound speed {c}");
     assert!(
-        (c - 610.0).abs() / 610.0 < 0.002,
-        "Table 1 air sound speed {c}"
-    );
-    assert!(
-        (speed / 610.0 - 1.0).abs() < 0.02,
-        "pulse speed {speed} m/s not within 2 % of 610 m/s"
+        0.0 < err && err < 0.0115,
+        "pulse speed {speed} m/s against c = {c} m/s: {:+.3} %",
+        100.0 * err
     );
 }
 
-/// The same pulse with the air's isentrope p = K ρ^γ as a table: the run reproduces the
-/// ideal-gas run within the table's interpolation error (stated bound: 1e-3 of the pulse
-/// amplitude in velocity, 1e-6 relative in density).
+/// The same pulse with the air's isentrope p = K ρ^γ as a table (401 nodes, PCHIP) reproduces
+/// the ideal-gas run: max |Δv| 2.07e-7 m/s (0.2 ppm of the pulse) and max |Δρ|/ρ 3.41e-10
+/// measured, bounds 1.5 × that. The difference is not the table's interpolation error (the
+/// same with 101 or 1601 nodes): it is the ideal-gas run leaving the isentrope, because the
+/// energy equation's symmetric form (Σ V_j (p_i + p_j)/2ρ_i, for exact energy conservation)
+/// is not (p_i/ρ_i²) dρ_i/dt; second order in the amplitude (measured: ÷4 at half of it).
 #[test]
 fn tabulated_isentrope_reproduces_the_ideal_gas_run() {
     let dir = std::env::temp_dir().join(format!("jetsph-acoustic-{}", std::process::id()));
@@ -152,8 +163,8 @@ fn tabulated_isentrope_reproduces_the_ideal_gas_run() {
         .zip(&rt)
         .map(|(a, b)| ((a - b) / a).abs())
         .fold(0.0, f64::max);
-    println!("tabulated vs ideal gas after {t:e} s: max |Δv| = {dv:.3e} m/s (pulse 1 m/s), max |Δρ|/ρ = {dr:.3e}");
-    assert!(dv < 1e-3, "velocity differs by {dv:e} m/s");
-    assert!(dr < 1e-6, "density differs by {dr:e}");
+    println!("tabulated vs ideal gas after {t:e} s: max |Δv| = {dv:.3e} m/s (pulse 1 m/s), max |Δρ|/ρ = {dr:.3e} (bounds 3.1e-7 m/s, 5.1e-10)");
+    assert!(dv < 3.1e-7, "velocity differs by {dv:e} m/s");
+    assert!(dr < 5.1e-10, "density differs by {dr:e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
