@@ -1,5 +1,6 @@
 //! The sweep against the plain O(N²) reference, the cell search against the naive search,
-//! lanes and threads against each other, and conservation in a periodic box.
+//! lanes and threads against each other, energy and momentum conserved by one right-hand side
+//! and over a run in a periodic box, and the Sedov set-ups' deposited energy.
 
 use jetsph::config::{load_str, LoadedScene};
 use jetsph::neighbours::naive_pairs;
