@@ -1,5 +1,6 @@
 //! The sweep against the plain O(N²) reference, the cell search against the naive search,
-//! lanes and threads against each other, and conservation in a periodic box.
+//! lanes and threads against each other, energy and momentum conserved by one right-hand side
+//! and over a run in a periodic box, and the Sedov set-ups' deposited energy.
 
 use jetsph::config::{load_str, LoadedScene};
 use jetsph::neighbours::naive_pairs;
@@ -397,25 +398,41 @@ fn threads_and_windows_bit_identical_and_lanes_agree() {
     }
 }
 
-/// Periodic 2-D box with random velocities: mass exact, momentum to 1e-12 relative, and the
-/// total-energy drift over the run bounded (printed).
+/// Periodic 2-D box with random velocities (AV on), 40 steps of each integrator: the momentum
+/// stays at its start to round-off (the right-hand side conserves it exactly,
+/// [`energy_and_momentum_conserved_by_one_rhs`]; bound 1e-15 of Σ m|v|, measured ≤ 1e-16),
+/// and the total energy, which the right-hand side conserves exactly too, drifts only by the
+/// integrator's truncation error: the drift must have the measured sign (a gain for the
+/// fixed-step Runge–Kutta schemes, a loss for the adaptive bs32) and at most 1.5 × its size.
+/// (The total mass is not checked: each particle's mass is a constant, so it cannot change.)
 #[test]
 fn conservation_in_periodic_box() {
-    for integ in ["rk2", "ssp_rk3", "rk4", "bs32"] {
+    // (integrator, measured signed relative energy drift after 40 steps)
+    for (integ, measured) in [
+        ("rk2", 8.849e-5),
+        ("ssp_rk3", 4.450e-5),
+        ("rk4", 9.158e-6),
+        ("bs32", -3.184e-7),
+    ] {
         let mut l = scene(2, "periodic", "summation", true, "constant", 24);
         l.scene.time.integrator = toml::Value::String(integ.into()).try_into().unwrap();
         let mut sim = Simulation::new(&l).unwrap();
         for _ in 0..40 {
             sim.advance(1.0).unwrap();
         }
-        let (dm, dp, de) = sim.conservation_errors();
+        let (_, dp, _) = sim.conservation_errors();
+        let (a, b) = (sim.initial, sim.totals());
+        let de = (b.energy - a.energy) / a.energy;
+        let bound = 1.5f64 * measured;
         println!(
-            "{integ}: t = {:.4}, mass {dm:e}, momentum {dp:e}, energy drift {de:e}",
+            "{integ}: t = {:.4}, momentum {dp:.2e} (bound 1e-15), energy drift {de:+.3e} (bound {bound:+.2e})",
             sim.t
         );
-        assert_eq!(dm, 0.0);
-        assert!(dp < 1e-12, "{integ}: momentum error {dp:e}");
-        assert!(de < 1e-3, "{integ}: energy drift {de:e}");
+        assert!(dp < 1e-15, "{integ}: momentum error {dp:e}");
+        assert!(
+            de / bound > 0.0 && de.abs() < bound.abs(),
+            "{integ}: energy drift {de:e}, bound {bound:e}"
+        );
     }
 }
 
@@ -740,6 +757,195 @@ fn summary_reports_only_the_physics_in_use() {
         assert!(
             cols.iter().any(|x| x == c),
             "box_2d_viscous2 lacks column {c}"
+        );
+    }
+}
+
+/// Σ m (v·a + du/dt) and Σ m a (per axis) of one right-hand side of `sim`'s state, relative
+/// to Σ m (|v·a| + |du/dt|) and Σ m |a|: the rates of change of the total energy and momentum.
+fn energy_momentum_rates(sim: &mut Simulation) -> (f64, [f64; 3]) {
+    let mut out = RhsOutput::default();
+    sim.rhs(None, &mut out);
+    let dim = sim.dim();
+    let m = sim.store.get(Field::M);
+    let (mut de, mut de_scale, mut dp_scale) = (0.0, 0.0, 0.0);
+    let mut dp = [0.0; 3];
+    for i in 0..m.len() {
+        let mut va = 0.0;
+        let mut a2 = 0.0;
+        for d in 0..dim {
+            let a = out.a[d][i];
+            va += sim.store.get(Field::vel(d))[i] * a;
+            a2 += a * a;
+            dp[d] += m[i] * a;
+        }
+        de += m[i] * (va + out.du[i]);
+        de_scale += m[i] * (va.abs() + out.du[i].abs());
+        dp_scale += m[i] * a2.sqrt();
+    }
+    (de / de_scale, dp.map(|x| x / dp_scale))
+}
+
+/// One right-hand side conserves the total energy Σ m (½v² + u) and the momentum Σ m v to
+/// round-off (paper §1.1: the symmetric Euler and energy equations; Monaghan 1992 eq. 4.1–4.2
+/// for the artificial viscosity; the viscous heating is −½ v_ij · the pair's viscous force, so
+/// the nested operator conserves energy exactly too): Σ m (v·a + du/dt) = 0 and Σ m a = 0 on
+/// jiggled scenes, for every density method, with and without artificial viscosity, constant
+/// and variable support, 1-, 2- and 3-D, two fluids (both pressure rules), physical viscosity
+/// (both operators), density diffusion. Free-slip (mirror) walls conserve the energy exactly as
+/// well, and the momentum along the periodic axes; the wall force changes the normal momentum,
+/// so that is not checked. Left out, because they do not conserve the energy: no-slip walls
+/// (the ghosts' reversed tangential velocity: a rate of ~1e-3 relative, measured), and a body
+/// force (it does the work Σ m v·g).
+/// Bound 1e-15 on both relative rates (4.5 ε; largest measured 2.0e-16 each): what is left is
+/// the round-off of the pair sums.
+#[test]
+fn energy_and_momentum_conserved_by_one_rhs() {
+    use jetsph::config::{Viscosity, ViscousOperator};
+    let visc = |l: &mut LoadedScene, op: ViscousOperator| {
+        l.scene.hydro.viscous_operator = op;
+        for (k, f) in l.scene.fluids.iter_mut().enumerate() {
+            f.viscosity = Some(Viscosity {
+                shear: 0.02 * (k + 1) as f64,
+                bulk: 0.01,
+            });
+        }
+    };
+    // (label, scene, axes whose momentum is conserved)
+    let mut cases: Vec<(String, LoadedScene, usize)> = Vec::new();
+    for dim in 1..=3 {
+        let n = [60, 16, 8][dim - 1];
+        for dens in [
+            "summation",
+            "continuity",
+            "volume_evolved",
+            "volume_summation",
+        ] {
+            for av in [false, true] {
+                for sm in ["constant", "variable"] {
+                    cases.push((
+                        format!("{dim}-D periodic {dens} av={av} {sm}"),
+                        scene(dim, "periodic", dens, av, sm, n),
+                        dim,
+                    ));
+                }
+            }
+            cases.push((
+                format!("{dim}-D walls {dens} av=true variable"),
+                scene(dim, "wall", dens, true, "variable", n),
+                0,
+            ));
+        }
+        let dd = vec!["hydro.density_diffusion = { delta = 0.1 }".to_string()];
+        cases.push((
+            format!("{dim}-D periodic continuity + density diffusion"),
+            scene_set(dim, "periodic", "continuity", true, "variable", n, &dd),
+            dim,
+        ));
+        for op in [ViscousOperator::Split, ViscousOperator::Nested] {
+            for sm in ["constant", "variable"] {
+                let mut l = scene(dim, "periodic", "summation", true, sm, n);
+                visc(&mut l, op);
+                cases.push((format!("{dim}-D periodic viscous {op:?} {sm}"), l, dim));
+            }
+            let mut l = scene(dim, "wall", "summation", true, "constant", n);
+            visc(&mut l, op);
+            cases.push((format!("{dim}-D walls viscous {op:?}"), l, 0));
+        }
+    }
+    for mp in ["fraction_weighted", "partial_density"] {
+        for (b, axes) in [("periodic", 2), ("wall", 1)] {
+            for av in [false, true] {
+                cases.push((
+                    format!("2-D two fluids {b} {mp} av={av}"),
+                    two_fluid_scene(b, mp, av, 16),
+                    axes,
+                ));
+            }
+            for op in [ViscousOperator::Split, ViscousOperator::Nested] {
+                let mut l = two_fluid_scene(b, mp, true, 16);
+                visc(&mut l, op);
+                cases.push((format!("2-D two fluids {b} {mp} viscous {op:?}"), l, axes));
+            }
+        }
+    }
+    let bound = 1e-15;
+    let (mut worst_e, mut worst_p) = (0.0f64, 0.0f64);
+    for (tag, l, axes) in &cases {
+        let mut sim = Simulation::new(l).unwrap();
+        let n = sim.store.len() as f64;
+        let amp = 0.3 * n.powf(-1.0 / sim.dim() as f64);
+        jiggle(&mut sim, amp);
+        let (de, dp) = energy_momentum_rates(&mut sim);
+        let dp = dp[..*axes].iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let mom = if *axes > 0 {
+            format!("momentum rate {dp:.2e}")
+        } else {
+            "momentum not conserved (walls on every axis)".to_string()
+        };
+        println!("{tag}: energy rate {de:+.2e}, {mom} (bound {bound:.0e})");
+        assert!(de.abs() < bound, "{tag}: energy rate {de:e}");
+        assert!(dp < bound, "{tag}: momentum rate {dp:e}");
+        worst_e = worst_e.max(de.abs());
+        worst_p = worst_p.max(dp);
+    }
+    println!(
+        "{} scenes: largest energy rate {worst_e:.2e}, momentum rate {worst_p:.2e}, bound {bound:.0e}",
+        cases.len()
+    );
+}
+
+/// The Sedov–Taylor set-ups deposit exactly the blast energy E of their `[validation]` section
+/// (Sedov 1959; Kamm & Timmes 2007): the internal energy Σ m u of the set-up less that of the
+/// ambient gas (the particles at the lowest u) is E times the part of the blast inside the
+/// domain, ½ per mirror wall through the centre (`sedov_3d.toml`: an octant, E/8). The hot
+/// region's p = (γ − 1) E / volume and m = ρ × cell volume make this exact up to round-off
+/// (bound 1e-15 relative, 4.5 ε: a sum of 64 equal products; measured 2.2e-16 = 1 ε in both).
+/// Above the ambient's u the hot particles hold E less m_hot u_amb (−4e-8 and −2.5e-8
+/// relative: the ambient p = 1e-5 is "negligible", not zero); printed, not asserted.
+#[test]
+fn sedov_setups_deposit_the_blast_energy() {
+    use jetsph::config::{load, BoundaryKind, Validation};
+    for name in ["sedov_2d", "sedov_3d"] {
+        let l = load(
+            &crate::util::root().join(format!("configs/{name}.toml")),
+            &[],
+        )
+        .unwrap();
+        let Some(Validation::Sedov { center, energy, .. }) = &l.scene.validation else {
+            panic!("{name}: no Sedov validation section");
+        };
+        let d = &l.scene.domain;
+        let share: f64 = (0..l.scene.dim())
+            .map(|a| {
+                let on_wall = center[a] == d.min[a] || center[a] == d.max[a];
+                if on_wall && d.boundary[a] == BoundaryKind::Wall {
+                    0.5
+                } else {
+                    1.0
+                }
+            })
+            .product();
+        let sim = Simulation::new(&l).unwrap();
+        let (m, u) = (sim.store.get(Field::M), sim.store.get(Field::U));
+        let u_amb = u.iter().cloned().fold(f64::INFINITY, f64::min);
+        let hot: Vec<usize> = (0..u.len()).filter(|&i| u[i] > u_amb).collect();
+        // the total less the ambient particles' share, summed over the hot particles only: adding
+        // the ~4e4 ambient terms to the total first would round it by ~4e-12
+        let deposited: f64 = hot.iter().map(|&i| m[i] * u[i]).sum();
+        let want = share * energy;
+        let err = deposited / want - 1.0;
+        let excess: f64 = hot.iter().map(|&i| m[i] * (u[i] - u_amb)).sum();
+        println!(
+            "{name}: {} hot particles, deposited {deposited:.16} = {share} E (E = {energy}), \
+             relative error {err:+.2e} (bound 1e-15); above the ambient u: {:+.2e} relative",
+            hot.len(),
+            excess / want - 1.0
+        );
+        assert!(!hot.is_empty() && hot.len() < u.len() / 100, "{name}");
+        assert!(
+            err.abs() < 1e-15,
+            "{name}: deposited {deposited}, want {want}"
         );
     }
 }
