@@ -1,15 +1,47 @@
 //! Separate multi-phase fluids (paper §1.3): a flat interface at rest in pressure equilibrium
-//! stays at rest, at the Diesel/air density ratio of Table 1 (34.5) and at 1000.
+//! stays at rest, at the Diesel/air density ratio of Table 1 (34.5) and at 1000; started off
+//! the lattice, it should settle (ignored: it does not, see `jittered_interfaces_settle`).
 
 use jetsph::config::load;
 use jetsph::particles::Field;
 use jetsph::sim::Simulation;
 use std::path::Path;
 
+/// A list of numbers printed as `[1.23e-4, ...]`.
+struct Sci<'a>(&'a [f64]);
+
+impl std::fmt::LowerExp for Sci<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        let p = f.precision().unwrap_or(2);
+        let s: Vec<String> = self.0.iter().map(|v| format!("{v:.p$e}")).collect();
+        write!(f, "[{}]", s.join(", "))
+    }
+}
+
+/// What one static-interface run measured.
+struct Interface {
+    /// Largest speed / c_air after each of the 20 band crossing times.
+    vmax: Vec<f64>,
+    /// Kinetic energy after each crossing time [J/m].
+    ke: Vec<f64>,
+    /// The run's duration [s] and the air's sound speed [m/s].
+    t: f64,
+    c_air: f64,
+    /// Highest liquid and lowest gas particle over the run, in units of the spacing.
+    liquid_top: f64,
+    gas_bottom: f64,
+    /// Highest liquid and lowest gas particle at the start, in units of the spacing.
+    liquid_top0: f64,
+    gas_bottom0: f64,
+}
+
 /// Run `configs/interface_static.toml` (with `overrides`) for 20 acoustic crossing times of the
-/// interface band (width 2H, the air's sound speed) and check it: largest speed below 1 % of the
-/// air's sound speed, no particle deeper than H in the other fluid, nothing non-finite.
-fn static_interface(label: &str, overrides: &[&str]) {
+/// interface band (width 2H, the air's sound speed), recording the largest speed, the kinetic
+/// energy and the interface's extent; with `jitter > 0`, every particle first moves by up to
+/// `jitter` spacings in x and y (a fixed pseudo-random sequence) and the masses are
+/// recalibrated to the regions' densities there, so the start is in pressure equilibrium but
+/// off the lattice. Asserts that nothing becomes non-finite.
+fn static_interface(label: &str, overrides: &[&str], jitter: f64) -> Interface {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/interface_static.toml");
     let ov: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
     let l = load(&path, &ov).unwrap();
@@ -17,37 +49,95 @@ fn static_interface(label: &str, overrides: &[&str]) {
     let h = sim.h_max();
     let air = &l.materials[0];
     let rho_air = l.scene.regions[1].rho;
+    let dx = l.scene.regions[1].spacing.unwrap();
     let c_air = air
         .p_cs(rho_air, air.u_from_p(rho_air, l.scene.regions[1].p))
         .1;
-    let t_end = 20.0 * 2.0 * h / c_air;
-    while sim.t < t_end {
-        sim.advance(t_end)
-            .unwrap_or_else(|e| panic!("{label}: {e}"));
+    if jitter > 0.0 {
+        let target = sim.store.get(Field::Rho).to_vec();
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            // 64-bit LCG (Knuth's MMIX constants), top 53 bits as a uniform in [-1, 1)
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        };
+        for f in [Field::X, Field::Y] {
+            for v in sim.store.get_mut(f).iter_mut() {
+                *v += jitter * dx * next();
+            }
+        }
+        // the target densities in the new canonical order
+        let ids = sim.store.ids().to_vec();
+        sim.sort();
+        let at: std::collections::HashMap<u64, f64> = ids.into_iter().zip(target).collect();
+        let target: Vec<f64> = sim.store.ids().iter().map(|id| at[id]).collect();
+        sim.refresh_derived();
+        sim.calibrate_masses(&target);
     }
-    let n = sim.store.len();
-    let (vx, vy, y) = (
-        sim.store.get(Field::Vx),
-        sim.store.get(Field::Vy),
-        sim.store.get(Field::Y),
-    );
-    let fluid = sim.store.col(Field::Fluid).u64();
-    let vmax = (0..n).map(|i| vx[i].hypot(vy[i])).fold(0.0, f64::max);
-    let liquid_top = (0..n)
-        .filter(|&i| fluid[i] == 1)
-        .map(|i| y[i])
-        .fold(f64::NEG_INFINITY, f64::max);
-    let gas_bottom = (0..n)
-        .filter(|&i| fluid[i] == 0)
-        .map(|i| y[i])
-        .fold(f64::INFINITY, f64::min);
+    let fluid = sim.store.col(Field::Fluid).u64().to_vec();
+    let extent = |sim: &Simulation| -> (f64, f64) {
+        let y = sim.store.get(Field::Y);
+        let fl = sim.store.col(Field::Fluid).u64();
+        let (mut top, mut bottom) = (f64::NEG_INFINITY, f64::INFINITY);
+        for i in 0..y.len() {
+            if fl[i] == 1 {
+                top = top.max(y[i]);
+            } else {
+                bottom = bottom.min(y[i]);
+            }
+        }
+        (top / dx, bottom / dx)
+    };
+    assert_eq!(fluid.len(), sim.store.len());
+    let (liquid_top0, gas_bottom0) = extent(&sim);
+    let mut run = Interface {
+        vmax: Vec::new(),
+        ke: Vec::new(),
+        t: 0.0,
+        c_air,
+        liquid_top: liquid_top0,
+        gas_bottom: gas_bottom0,
+        liquid_top0,
+        gas_bottom0,
+    };
+    let tau = 2.0 * h / c_air;
+    for k in 1..=20 {
+        let t_stop = k as f64 * tau;
+        while sim.t < t_stop {
+            sim.advance(t_stop)
+                .unwrap_or_else(|e| panic!("{label}: {e}"));
+        }
+        let (vx, vy, m) = (
+            sim.store.get(Field::Vx),
+            sim.store.get(Field::Vy),
+            sim.store.get(Field::M),
+        );
+        let n = vx.len();
+        run.vmax
+            .push((0..n).map(|i| vx[i].hypot(vy[i])).fold(0.0, f64::max) / c_air);
+        run.ke.push(
+            (0..n)
+                .map(|i| 0.5 * m[i] * (vx[i] * vx[i] + vy[i] * vy[i]))
+                .sum(),
+        );
+        let (top, bottom) = extent(&sim);
+        run.liquid_top = run.liquid_top.max(top);
+        run.gas_bottom = run.gas_bottom.min(bottom);
+    }
+    run.t = sim.t;
     println!(
-        "{label}: t = {:.3e} s ({} steps), max speed {vmax:.3e} m/s = {:.2e} c_air, liquid top {:.3} H, gas bottom {:.3} H",
+        "{label} (jitter {jitter} Δx): t = {:.3e} s ({} steps), H = {:.2} Δx; max speed / c_air per crossing time {:.2e}; kinetic energy {:.2e}; liquid top {:.3} Δx (start {:.3}), gas bottom {:.3} Δx (start {:.3})",
         sim.t,
         sim.step,
-        vmax / c_air,
-        liquid_top / h,
-        gas_bottom / h
+        h / dx,
+        Sci(&run.vmax),
+        Sci(&run.ke),
+        run.liquid_top,
+        liquid_top0,
+        run.gas_bottom,
+        gas_bottom0
     );
     for f in [
         Field::X,
@@ -64,35 +154,96 @@ fn static_interface(label: &str, overrides: &[&str]) {
             f.name()
         );
     }
-    assert!(
-        vmax < 0.01 * c_air,
-        "{label}: max speed {vmax:e} m/s >= 1 % of c_air = {c_air}"
+    run
+}
+
+/// The water/gas overrides (Tait water 1000 kg/m³ against a 1 kg/m³ ideal gas).
+const WATER_GAS: [&str; 3] = [
+    "fluids.1.eos={ kind = \"tait\", rho0 = 1000.0, c0 = 1500.0, gamma = 7.0, p0 = 5.0e6 }",
+    "regions.0.rho=1000.0",
+    "regions.1.rho=1.0",
+];
+
+/// The lattice start is an exact discrete equilibrium (equal volumes, calibrated masses), so
+/// whatever moves is round-off: pair sums of N ≈ 40 terms of relative error ε = 2.2e-16 give
+/// a force ~ N ε p/(ρ_air Δx), which over the run's T gives v_ro = N ε p T/(ρ_air Δx). Holds
+/// the peak speed below 3 v_ro (round-off's growth is chaotic: measured 0.4–0.7 v_ro for
+/// Diesel/air, 0.7 v_ro for water/gas; a 1 Pa band pressure error would give ~1e-7 c_air)
+/// and every interface particle within 1e-9 Δx of its row (v_ro T ~ 1e-10 Δx).
+fn lattice_stays_at_rest(label: &str, overrides: &[&str]) {
+    let r = static_interface(label, overrides, 0.0);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/interface_static.toml");
+    let ov: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let l = load(&path, &ov).unwrap();
+    let (dx, p, rho_air) = (
+        l.scene.regions[1].spacing.unwrap(),
+        l.scene.regions[1].p,
+        l.scene.regions[1].rho,
+    );
+    let nb = l.scene.kernel.neighbours.unwrap();
+    let v_ro = nb * f64::EPSILON * p * r.t / (rho_air * dx) / r.c_air;
+    let vmax = r.vmax.iter().cloned().fold(0.0, f64::max);
+    println!(
+        "{label}: peak speed {vmax:.2e} c_air, round-off estimate {v_ro:.2e} c_air (bound {:.2e} c_air)",
+        3.0 * v_ro
     );
     assert!(
-        liquid_top < h,
-        "{label}: liquid reaches {:.3} H into the gas",
-        liquid_top / h
+        vmax < 3.0 * v_ro,
+        "{label}: peak speed {vmax:e} c_air >= 3 × {v_ro:e}"
     );
-    assert!(
-        gas_bottom > -h,
-        "{label}: gas reaches {:.3} H into the liquid",
-        -gas_bottom / h
-    );
+    let moved = (r.liquid_top - r.liquid_top0).max(r.gas_bottom0 - r.gas_bottom);
+    println!("{label}: interface rows moved {moved:.1e} Δx (bound 1e-9 Δx)");
+    assert!(moved < 1e-9, "{label}: interface rows moved {moved:e} Δx");
 }
 
 #[test]
 fn static_diesel_air_interface_ratio_34_5() {
-    static_interface("Diesel/air 772.5/22.4 (tabulated / ideal gas)", &[]);
+    lattice_stays_at_rest("Diesel/air 772.5/22.4 (tabulated / ideal gas)", &[]);
 }
 
 #[test]
 fn static_liquid_gas_interface_ratio_1000() {
-    static_interface(
-        "water/gas 1000/1 (Tait / ideal gas)",
-        &[
-            "fluids.1.eos={ kind = \"tait\", rho0 = 1000.0, c0 = 1500.0, gamma = 7.0, p0 = 5.0e6 }",
-            "regions.0.rho=1000.0",
-            "regions.1.rho=1.0",
-        ],
-    );
+    lattice_stays_at_rest("water/gas 1000/1 (Tait / ideal gas)", &WATER_GAS);
+}
+
+/// Started off the lattice (every particle moved by up to 1e-3 Δx, masses recalibrated to the
+/// regions' densities), the interface should relax: kinetic energy in the last five crossing
+/// times below a tenth of the first five's, no particle more than Δx/2 across the interface.
+/// Ignored: it does not. The kinetic energy grows about 3-fold per band crossing time from
+/// about the tenth on, at every jitter amplitude tried (1e-12 ... 1e-3 Δx, both density
+/// ratios, and in the same box filled with air alone, so the bulk scheme, not the interface):
+/// a linear instability of the resting state that the exact lattice start hides (its
+/// round-off grows too, from 1e-14 c_air). At 1e-3 Δx the Diesel/air run ends in a NaN at the
+/// first Diesel row at 18 crossing times; water/gas saturates near 5 % of c_air.
+#[test]
+#[ignore = "a jittered rest state is unstable (kinetic energy ×3 per crossing time, air alone too)"]
+fn jittered_interfaces_settle() {
+    for (label, ov) in [
+        ("Diesel/air, jittered", &[][..]),
+        ("water/gas, jittered", &WATER_GAS[..]),
+    ] {
+        let r = static_interface(label, ov, 1e-3);
+        let early: f64 = r.ke[..5].iter().sum();
+        let late: f64 = r.ke[15..].iter().sum();
+        println!(
+            "{label}: kinetic energy, last five / first five crossing times {:.2e} (bound 0.1); liquid top {:.3} Δx, gas bottom {:.3} Δx (bound ±0.5)",
+            late / early,
+            r.liquid_top,
+            r.gas_bottom
+        );
+        assert!(
+            late < 0.1 * early,
+            "{label}: kinetic energy {early:e} -> {late:e}"
+        );
+        assert!(
+            r.liquid_top < 0.5,
+            "{label}: liquid reaches {:.3} Δx",
+            r.liquid_top
+        );
+        assert!(
+            r.gas_bottom > -0.5,
+            "{label}: gas reaches {:.3} Δx",
+            r.gas_bottom
+        );
+    }
 }
