@@ -21,19 +21,23 @@ fn quick_suite(dir: &std::path::Path, out: &std::path::Path) -> std::process::Ou
     ])
 }
 
-/// Sod with a step floor the shock undercuts at step 306: exit 1, one line naming the limiting
-/// particle and its neighbours, `last_good.csv` finite, the checkpoints of steps 303–305 intact.
+/// Sod with a step floor (dt_min = 2.9e-4) the shock undercuts: exit 1, one line naming the
+/// limiting particle and its neighbours, the step N and time t it read from the run itself:
+/// dt < dt_min, `last_good.csv` finite with every particle of the scene, and the newest
+/// checkpoint intact, of step N − 1 at the same t (the state the failed step started from).
 #[test]
 fn step_collapse_names_particle_and_keeps_last_good_state() {
     let out = tmp("collapse");
+    let scene = root().join("configs/sod.toml");
+    let dt_min = 2.9e-4;
     let o = jetsph(&[
         "run",
-        root().join("configs/sod.toml").to_str().unwrap(),
+        scene.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
         "--quiet",
         "--set",
-        "time.dt_min=2.9e-4",
+        &format!("time.dt_min={dt_min:e}"),
         "--set",
         "checkpoint.interval_steps=1",
     ]);
@@ -43,30 +47,62 @@ fn step_collapse_names_particle_and_keeps_last_good_state() {
     assert!(!err.contains("panicked"), "{err}");
     for want in [
         "time step collapsed",
-        "(step 306)",
         "signal speed of particle id ",
         "at position [",
         "neighbours within the support (ids): [",
-        "at t = 9.96",
     ] {
         assert!(err.contains(want), "missing `{want}` in: {err}");
     }
+    // the number after `key` in the message, up to the first of `ends`
+    let after = |key: &str, ends: &[char]| -> String {
+        let rest = &err[err
+            .find(key)
+            .unwrap_or_else(|| panic!("no `{key}` in: {err}"))
+            + key.len()..];
+        rest[..rest.find(ends).unwrap_or(rest.len())].to_string()
+    };
+    let dt: f64 = after("dt = ", &[' ']).parse().unwrap();
+    let t: f64 = after("at t = ", &[' ']).parse().unwrap();
+    let step: u64 = after("(step ", &[')']).parse().unwrap();
+    println!("collapse: dt = {dt:e} < dt_min = {dt_min:e} at t = {t:e}, step {step}");
+    assert!(dt < dt_min && dt > 0.0, "dt {dt} against dt_min {dt_min}");
+    assert!(step > 1 && t > 0.0, "step {step}, t {t}");
     let failure = std::fs::read_to_string(out.join("failure.txt")).unwrap();
     assert_eq!(failure.trim(), err.trim_start_matches("error: ").trim());
+    let n = Simulation::new(&load(&scene, &[]).unwrap())
+        .unwrap()
+        .store
+        .len();
     let csv = std::fs::read_to_string(out.join("last_good.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 361, "header + 360 particles");
+    assert_eq!(csv.lines().count(), 1 + n, "header + {n} particles");
     assert!(!csv.to_lowercase().contains("nan") && !csv.contains("inf"));
     assert!(out.join("last_good.vtu").exists());
-    // the newest checkpoint is the last good step, and it is intact
-    let ck = out.join("checkpoints/ckpt_0000000305.jsph");
-    let i = jetsph(&["inspect", ck.to_str().unwrap()]);
+    // the newest checkpoint (the folder's index) is the last good step, and it is intact
+    let dir = out.join("checkpoints");
+    let ck = jetsph::checkpoint::Checkpoint::open(&dir).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(ck.header.step, step - 1, "{}", ck.path.display());
+    assert_eq!(ck.header.t, t, "{}", ck.path.display());
+    assert_eq!(ck.header.particles, n as u64);
+    let i = jetsph(&["inspect", ck.path.to_str().unwrap()]);
     assert_eq!(
         i.status.code(),
         Some(0),
         "{}",
         String::from_utf8_lossy(&i.stderr)
     );
-    assert!(!out.join("checkpoints/ckpt_0000000306.jsph").exists());
+    let newest = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|f| f.starts_with("ckpt_"))
+        .max()
+        .unwrap();
+    assert_eq!(
+        ck.path.file_name().unwrap().to_string_lossy(),
+        newest,
+        "the index names {} but the newest file is {newest}",
+        ck.path.display()
+    );
 }
 
 /// A NaN in one particle's internal energy stops the next step with `NonFinite`, naming a
