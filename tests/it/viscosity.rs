@@ -10,6 +10,9 @@ use std::path::Path;
 /// Measured over the first 0.1 s (0.16 e-foldings): later, the particle disorder that plain
 /// SPH develops along the vortex's stagnation lines adds a numerical dissipation that grows in
 /// time (visible in the inviscid run; PySPH's notes report the same for its WCSPH scheme).
+/// That numerical dissipation adds to the physical one, so the error is signed: the rate
+/// exceeds 4νk² by less than 2 % (measured +1.48 %), and the inviscid run decays, at less than
+/// 3 % of 4νk² (measured 2.07 %). ν 30 % low would give −30 %.
 #[test]
 fn taylor_green_decays_at_the_analytic_rate() {
     let (rho, p, u0, nu) = (1.0, 1.0, 0.1, 0.01);
@@ -75,20 +78,30 @@ cfl = 0.3
         "Taylor–Green: kinetic-energy decay rate {rate:.5} /s, analytic 4νk² = {exact:.5} /s, error {:.3} % ({steps} steps); inviscid run {inviscid:.5} /s",
         100.0 * (rate / exact - 1.0)
     );
-    assert!(
-        (rate / exact - 1.0).abs() < 0.02,
-        "decay rate {rate} vs {exact}"
+    let err = rate / exact - 1.0;
+    println!(
+        "Taylor–Green: signed rate error {:+.3} % (bound 0 ... +2 %); inviscid rate {:.3} % of 4νk² (bound 0 ... 3 %)",
+        100.0 * err,
+        100.0 * inviscid / exact
     );
+    assert!(err > 0.0 && err < 0.02, "decay rate {rate} vs {exact}");
     assert!(
-        inviscid.abs() < 0.05 * exact,
-        "inviscid decay {inviscid} is not small against {exact}"
+        inviscid > 0.0 && inviscid < 0.03 * exact,
+        "inviscid decay {inviscid} against {exact}"
     );
 }
 
 /// A periodic-in-x channel 0 < y < L of viscous gas (ν = 1 m²/s, c = 10 m/s, ρ = 1) between
 /// no-slip walls, 12 × 40 particles, Wendland C4 with 40 neighbours; `extra` adds TOML lines to
-/// `[domain]` and `[hydro]`. Runs to t = 0.6 L²/ν and returns the particles' (y, v_x, v_y).
-fn channel(name: &str, domain_extra: &str, hydro_extra: &str, op: &str) -> ChannelRun {
+/// `[domain]` and `[hydro]`. Runs to each of `times` (in L²/ν) and returns the particles'
+/// (y, v_x, v_y) there.
+fn channel(
+    name: &str,
+    domain_extra: &str,
+    hydro_extra: &str,
+    op: &str,
+    times: &[f64],
+) -> Vec<ChannelRun> {
     let (l, nu, c, gamma) = (1.0f64, 1.0f64, 10.0f64, 1.4f64);
     let (nx, ny) = (12usize, 40usize);
     let dx = l / ny as f64;
@@ -130,18 +143,23 @@ cfl = 0.2
     );
     let ld = load_str(&text, Path::new(&format!("{name}.toml")), &[]).unwrap();
     let mut sim = Simulation::new(&ld).unwrap();
-    let t_end = 0.6 * l * l / nu;
-    while sim.t < t_end {
-        sim.advance(t_end).unwrap();
-    }
-    ChannelRun {
-        y: sim.store.get(Field::Y).to_vec(),
-        vx: sim.store.get(Field::Vx).to_vec(),
-        vy: sim.store.get(Field::Vy).to_vec(),
-        t: sim.t,
-        steps: sim.step,
-        dx,
-    }
+    times
+        .iter()
+        .map(|&tau| {
+            let t_end = tau * l * l / nu;
+            while sim.t < t_end {
+                sim.advance(t_end).unwrap();
+            }
+            ChannelRun {
+                y: sim.store.get(Field::Y).to_vec(),
+                vx: sim.store.get(Field::Vx).to_vec(),
+                vy: sim.store.get(Field::Vy).to_vec(),
+                t: sim.t,
+                steps: sim.step,
+                dx,
+            }
+        })
+        .collect()
 }
 
 struct ChannelRun {
@@ -175,43 +193,116 @@ impl ChannelRun {
     }
 }
 
-/// Run the channel with both viscous operators and print their errors against `exact`
-/// (relative to `scale`); the split operator's profile must be within 2 %. The nested
-/// operator's figures are printed, not asserted (its 2Δx null mode, see `hydro.viscous_operator`).
+/// The bounds one channel flow is held to (fractions of the reference speed).
+struct ChannelBounds {
+    /// The early comparison time, in L²/ν, while the transient still depends on ν.
+    early: f64,
+    /// The split operator's profile error at `early`.
+    early_profile: f64,
+    /// The split operator's profile error at 0.6 L²/ν.
+    late_profile: f64,
+    /// The nested operator's largest particle error at 0.6 L²/ν is above this (it fails).
+    nested_particle_above: f64,
+}
+
+/// Run the channel with both viscous operators, to `b.early` and on to 0.6 L²/ν, and compare
+/// with `exact(y, t, ν)` (relative to `scale`). The split operator's profile must meet both
+/// bounds, and the early bound must be tighter than the distance between the exact profiles
+/// for ν and 0.7 ν (so a viscosity 30 % low would fail it). The nested operator must show its
+/// 2Δx null mode (see `hydro.viscous_operator`): a particle error above the stated threshold.
 fn check_channel(
     name: &str,
     domain_extra: &str,
     hydro_extra: &str,
-    exact: impl Fn(f64, f64) -> f64 + Copy,
+    exact: impl Fn(f64, f64, f64) -> f64 + Copy,
     scale: f64,
+    b: ChannelBounds,
 ) {
+    let late = 0.6;
+    // the exact profiles for ν and 0.7 ν at the early time, at the particle rows
+    let dx = 1.0 / 40.0;
+    let low_nu = (0..40)
+        .map(|j| {
+            let y = (j as f64 + 0.5) * dx;
+            (exact(y, b.early, 1.0) - exact(y, b.early, 0.7)).abs() / scale
+        })
+        .fold(0.0, f64::max);
+    println!(
+        "{name}: at t = {} L²/ν the exact profiles for ν and 0.7 ν differ by {:.2} % (early bound {:.2} %)",
+        b.early,
+        100.0 * low_nu,
+        100.0 * b.early_profile
+    );
+    assert!(
+        b.early_profile < low_nu,
+        "{name}: the early bound {} would pass ν 30 % low ({low_nu})",
+        b.early_profile
+    );
     for op in ["split", "nested"] {
-        let run = channel(&name.to_lowercase(), domain_extra, hydro_extra, op);
-        let (profile, particle, vy) = run.errors(exact, scale);
-        println!(
-            "{name} ({op} operator): profile error {:.3} %, largest particle error {:.3} %, largest |v_y| {:.2} % (of the reference speed) at t = {:.2} s ({} steps)",
-            100.0 * profile,
-            100.0 * particle,
-            100.0 * vy,
-            run.t,
-            run.steps
+        let runs = channel(
+            &name.to_lowercase(),
+            domain_extra,
+            hydro_extra,
+            op,
+            &[b.early, late],
         );
+        let mut errs = Vec::new();
+        for run in &runs {
+            let e = run.errors(|y, t| exact(y, t, 1.0), scale);
+            println!(
+                "{name} ({op} operator): profile error {:.3} %, largest particle error {:.3} %, largest |v_y| {:.2} % (of the reference speed) at t = {:.2} s ({} steps)",
+                100.0 * e.0,
+                100.0 * e.1,
+                100.0 * e.2,
+                run.t,
+                run.steps
+            );
+            errs.push(e);
+        }
         if op == "split" {
-            assert!(profile < 0.02, "{name} profile error {profile}");
+            for (k, bound) in [(0, b.early_profile), (1, b.late_profile)] {
+                println!(
+                    "{name} split, t = {:.2}: profile error {:.3} % (bound {:.2} %)",
+                    runs[k].t,
+                    100.0 * errs[k].0,
+                    100.0 * bound
+                );
+                assert!(
+                    errs[k].0 < bound,
+                    "{name} profile error {} at t = {} (bound {bound})",
+                    errs[k].0,
+                    runs[k].t
+                );
+            }
+        } else {
+            println!(
+                "{name} nested, t = {:.2}: largest particle error {:.3} % (must exceed {:.1} %)",
+                runs[1].t,
+                100.0 * errs[1].1,
+                100.0 * b.nested_particle_above
+            );
+            assert!(
+                errs[1].1 > b.nested_particle_above,
+                "{name}: the nested operator's null mode is gone ({} <= {})",
+                errs[1].1,
+                b.nested_particle_above
+            );
         }
     }
 }
 
 /// Plane Couette flow started from rest: the lower wall (y = 0) is fixed, the upper (y = L)
 /// moves at U = 1 m/s (Re = 1). The exact transient (e.g. Morris, Fox & Zhu 1997, eq. 21) is
-/// v(y,t) = U y/L + Σ_n (2U/(nπ)) (−1)^n sin(nπy/L) exp(−n²π²νt/L²); compared at t = 0.6 L²/ν.
-/// The profile (row averages) must be within 2 % of U. With the paper's nested operator the
-/// 2Δx zig-zag mode that the impulsive start excites is never damped (printed, not asserted).
+/// v(y,t) = U y/L + Σ_n (2U/(nπ)) (−1)^n sin(nπy/L) exp(−n²π²νt/L²). Split operator, profile
+/// (row averages) against U: at t = 0.1 L²/ν within 0.25 % (measured 0.17 %; ν 30 % low is
+/// 8.6 % away), at 0.6 L²/ν within 0.96 % (measured 0.64 %). The paper's nested operator never
+/// damps the 2Δx zig-zag mode the impulsive start excites: a particle error above 7 % at
+/// 0.6 L²/ν (measured 10.9–11.3 %, the split operator's 2.1 %).
 #[test]
 fn couette_flow_reaches_the_analytic_profile() {
-    let (l, u, nu) = (1.0f64, 1.0f64, 1.0f64);
+    let (l, u) = (1.0f64, 1.0f64);
     let pi = std::f64::consts::PI;
-    let exact = |y: f64, t: f64| -> f64 {
+    let exact = |y: f64, t: f64, nu: f64| -> f64 {
         let mut v = u * y / l;
         for n in 1..400 {
             let nf = n as f64;
@@ -224,19 +315,27 @@ fn couette_flow_reaches_the_analytic_profile() {
         v
     };
     let wall = r#"moving_walls = [{ axis = 1, side = "max", velocity = [1.0, 0.0] }]"#;
-    check_channel("Couette", wall, "", exact, u);
+    let b = ChannelBounds {
+        early: 0.1,
+        early_profile: 0.0025,
+        late_profile: 0.0096,
+        nested_particle_above: 0.07,
+    };
+    check_channel("Couette", wall, "", exact, u, b);
 }
 
 /// Plane Poiseuille flow from rest between fixed no-slip walls at y = 0 and y = L, driven by a
 /// body force g = 8 m/s² along x (centre-line speed 1 m/s, Re = 1). Exact transient (Morris,
 /// Fox & Zhu 1997, eq. 22): v(y,t) = g y (L − y)/(2ν) − Σ_{n odd} 4gL²/(νπ³n³) sin(nπy/L)
-/// exp(−n²π²νt/L²); compared at t = 0.6 L²/ν, profile within 2 % of the centre-line speed.
+/// exp(−n²π²νt/L²). Split operator, profile against the centre-line speed: at 0.1 L²/ν within
+/// 0.2 % (measured 0.14 %; ν 30 % low is 7.5 % away), at 0.6 L²/ν within 0.88 % (measured
+/// 0.59 %). Nested operator: a particle error above 20 % at 0.6 L²/ν (measured 30.7 %).
 #[test]
 fn poiseuille_flow_reaches_the_analytic_profile() {
-    let (l, nu) = (1.0f64, 1.0f64);
-    let g = 8.0 * nu / (l * l);
+    let (l, nu0) = (1.0f64, 1.0f64);
+    let g = 8.0 * nu0 / (l * l);
     let pi = std::f64::consts::PI;
-    let exact = |y: f64, t: f64| -> f64 {
+    let exact = |y: f64, t: f64, nu: f64| -> f64 {
         let mut v = g * y * (l - y) / (2.0 * nu);
         for n in (1..800).step_by(2) {
             let nf = n as f64;
@@ -246,12 +345,19 @@ fn poiseuille_flow_reaches_the_analytic_profile() {
         }
         v
     };
-    let vmax = g * l * l / (8.0 * nu);
+    let vmax = g * l * l / (8.0 * nu0);
+    let b = ChannelBounds {
+        early: 0.1,
+        early_profile: 0.002,
+        late_profile: 0.0088,
+        nested_particle_above: 0.2,
+    };
     check_channel(
         "Poiseuille",
         "",
         &format!("body_force = [{g}, 0.0]"),
         exact,
         vmax,
+        b,
     );
 }
