@@ -1,8 +1,9 @@
 //! The paper's standard Diesel jet (Table 1, Fig. 3: `configs/diesel_standard.toml`) at a quarter
-//! of its particle count, run to t = 2 µs: nothing non-finite, the jet tip 0.6–0.85 mm from the
-//! nozzle (a 400 m/s jet decelerated by the air it pushes), the mass conserved counting what the
-//! nozzle injected, and the injected mass equal to ρ v r t (flat profile, half nozzle above the
-//! symmetry axis).
+//! of its particle count, run to t = 2 µs: nothing non-finite, the jet tip where a jet slowed
+//! by the air it pushes must be (between the quasi-steady penetration of the stagnation-
+//! pressure balance and the planar impact speed, below free flight), the mass conserved
+//! counting what the nozzle injected, and the injected mass equal to ρ v r t (flat profile,
+//! half nozzle above the symmetry axis).
 
 use jetsph::config::load;
 use jetsph::particles::Field;
@@ -10,18 +11,113 @@ use jetsph::sim::Simulation;
 use std::path::Path;
 use std::time::Instant;
 
-#[test]
-fn quarter_resolution_standard_jet_reaches_the_papers_penetration() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/diesel_standard.toml");
-    let l = load(&path, &["scene.resolution=0.25".to_string()]).unwrap();
+/// The speeds that bracket a liquid jet's tip (speed v, density ρ_l, sound speed c_l) entering
+/// gas at rest (ρ_a, p_a, γ, sound speed c_a), m/s: (u_s, u_i).
+/// u_s: the quasi-steady penetration speed, from the stagnation-pressure balance at the head,
+/// ρ_l (v − u)² = ρ_a u², so u = v / (1 + √(ρ_a/ρ_l)) (e.g. Abramovich; the paper's §4 jet
+/// decelerated by the air it pushes).
+/// u_i: the contact speed of the planar impact (1-D Riemann problem: a weak shock into the
+/// liquid, p − p_a = ρ_l c_l (v − u), against a shock into the gas, p − p_a = ρ_a U u with
+/// U = (γ+1)u/4 + √(((γ+1)u/4)² + c_a²), Toro eq. 4.20 in velocity form): the start-up speed,
+/// before the air can flow round the head; a tip cannot outrun it.
+fn tip_speeds(v: f64, rho_l: f64, c_l: f64, rho_a: f64, c_a: f64, gamma: f64) -> (f64, f64) {
+    let u_s = v / (1.0 + (rho_a / rho_l).sqrt());
+    let f = |u: f64| {
+        let a = 0.25 * (gamma + 1.0) * u;
+        rho_a * (a + (a * a + c_a * c_a).sqrt()) * u - rho_l * c_l * (v - u)
+    };
+    let (mut lo, mut hi) = (0.0, v);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    (u_s, 0.5 * (lo + hi))
+}
+
+/// Run the jet scene `file` (with `overrides`) to its t_end, with the tip read at t_end/2;
+/// returns (tip at t_end/2, tip at t_end, the simulation).
+fn run_jet(file: &str, overrides: &[String]) -> (f64, f64, Simulation, f64) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
+    let l = load(&path, overrides).unwrap();
     let mut sim = Simulation::new(&l).unwrap();
-    let n0 = sim.store.len();
     let t_end = sim.scene.time.t_end;
     let wall = Instant::now();
-    while sim.t < t_end {
-        sim.advance(t_end).unwrap();
+    let mut tips = Vec::new();
+    for t_stop in [0.5 * t_end, t_end] {
+        while sim.t < t_stop {
+            sim.advance(t_stop).unwrap();
+        }
+        tips.push(sim.jet_tip().expect("a jet"));
     }
     let secs = wall.elapsed().as_secs_f64();
+    (tips[0], tips[1], sim, secs)
+}
+
+/// The tip bounds of a jet run: at t_end between u_s t and u_i t (see [`tip_speeds`]; here
+/// u_s = 342 m/s, u_i = 390 m/s, so 0.68–0.78 mm at 2 µs, and free flight at 400 m/s, 0.80
+/// mm, fails). Over the second half the head is quasi-steady: the tip advances u_s t/2 to
+/// within two air spacings (each tip reading is one particle, uncertain by about a spacing;
+/// a head 10 % faster than u_s is 3.4 spacings off in `diesel_quick`, 8.5 at quarter
+/// resolution).
+fn check_tip(label: &str, sim: &Simulation, tip1: f64, tip2: f64) {
+    let nz = &sim.scene.nozzles[0];
+    let k = sim
+        .scene
+        .fluids
+        .iter()
+        .position(|f| f.name == nz.fluid)
+        .unwrap();
+    let (air, rho_a, p_a) = (
+        &sim.eval.phys.fluids[0],
+        sim.scene.regions[0].rho,
+        sim.scene.regions[0].p,
+    );
+    let c_a = air.p_cs(rho_a, air.u_from_p(rho_a, p_a)).1;
+    let diesel = &sim.eval.phys.fluids[k];
+    let c_l = diesel.p_cs(nz.rho, diesel.u_from_p(nz.rho, nz.p)).1;
+    let gamma = match sim.scene.fluids[0].eos {
+        jetsph::eos::Eos::IdealGas { gamma } => gamma,
+        _ => panic!("{label}: the ambient is not an ideal gas"),
+    };
+    let (u_s, u_i) = tip_speeds(nz.velocity, nz.rho, c_l, rho_a, c_a, gamma);
+    let t = sim.t;
+    let dx = sim.scene.regions[0].spacing.expect("an air spacing");
+    let speed = (tip2 - tip1) / (0.5 * t);
+    let off = (tip2 - tip1 - 0.5 * t * u_s) / dx;
+    println!(
+        "{label}: tip {:.4} mm at {:.2} µs, {:.4} mm at {:.2} µs; bounds u_s t = {:.4} mm (u_s = {u_s:.1} m/s) ... u_i t = {:.4} mm (u_i = {u_i:.1} m/s; c_l {c_l:.0}, c_a {c_a:.0}), free flight {:.4} mm; tip speed over the second half {speed:.1} m/s = {:.3} u_s, advance {off:+.2} Δx from u_s t/2 (bound ±2, Δx = {:.1} µm)",
+        tip1 * 1e3,
+        0.5 * t * 1e6,
+        tip2 * 1e3,
+        t * 1e6,
+        u_s * t * 1e3,
+        u_i * t * 1e3,
+        nz.velocity * t * 1e3,
+        speed / u_s,
+        dx * 1e6
+    );
+    assert!(
+        tip2 > u_s * t && tip2 < u_i * t,
+        "{label}: tip {tip2} m outside [{}, {}]",
+        u_s * t,
+        u_i * t
+    );
+    assert!(
+        off.abs() < 2.0,
+        "{label}: tip speed {speed} m/s against u_s = {u_s} m/s ({off} spacings)"
+    );
+}
+
+#[test]
+fn quarter_resolution_standard_jet_reaches_the_papers_penetration() {
+    let (tip1, tip, mut sim, secs) = run_jet(
+        "configs/diesel_standard.toml",
+        &["scene.resolution=0.25".to_string()],
+    );
     sim.refresh_derived();
     for f in sim.store.fields().to_vec() {
         if f == Field::Id || f == Field::Fluid || f == Field::Kind {
@@ -32,7 +128,6 @@ fn quarter_resolution_standard_jet_reaches_the_papers_penetration() {
             "non-finite {f:?}"
         );
     }
-    let tip = sim.jet_tip().expect("a jet");
     let (dm, _, _) = sim.conservation_errors();
     let nz = &sim.scene.nozzles[0];
     let expected = nz.rho * nz.velocity * nz.radius * sim.t;
@@ -42,8 +137,7 @@ fn quarter_resolution_standard_jet_reaches_the_papers_penetration() {
     ids.sort_unstable();
     ids.dedup();
     println!(
-        "quarter-resolution standard jet: {} particles at start, {} at t = {:.3} µs, {} steps, {:.1} s wall; jet tip {:.3} mm; mass error {dm:.2e}; injected {inj:.4e} kg vs ρ v r t = {expected:.4e} kg ({:+.3} %)",
-        n0,
+        "quarter-resolution standard jet: {} particles at t = {:.3} µs, {} steps, {:.1} s wall; jet tip {:.3} mm; mass error {dm:.2e}; injected {inj:.4e} kg vs ρ v r t = {expected:.4e} kg ({:+.3} %)",
         sim.store.len(),
         sim.t * 1e6,
         sim.step,
@@ -52,10 +146,19 @@ fn quarter_resolution_standard_jet_reaches_the_papers_penetration() {
         100.0 * (inj / expected - 1.0)
     );
     assert_eq!(ids.len(), sim.store.len(), "duplicated particle ids");
-    assert!((0.6e-3..=0.85e-3).contains(&tip), "jet tip {tip} m");
+    check_tip("quarter-resolution standard jet", &sim, tip1, tip);
     assert!(dm < 1e-10, "mass error {dm}");
     assert!(
         (inj / expected - 1.0).abs() < 0.01,
         "injected {inj} vs {expected}"
     );
+}
+
+/// README's main command, `configs/diesel_quick.toml` (spacing 10 µm, 40 neighbours): its tip
+/// at 2 µs (README: 0.73 mm) within the same physical bounds.
+#[test]
+fn quick_jet_tip_lies_between_the_stagnation_and_impact_speeds() {
+    let (tip1, tip, sim, secs) = run_jet("configs/diesel_quick.toml", &[]);
+    println!("diesel_quick: {} steps, {secs:.1} s wall", sim.step);
+    check_tip("diesel_quick", &sim, tip1, tip);
 }
