@@ -214,7 +214,8 @@ fn static_liquid_gas_interface_ratio_1000() {
 /// ratios, and in the same box filled with air alone, so the bulk scheme, not the interface):
 /// a linear instability of the resting state that the exact lattice start hides (its
 /// round-off grows too, from 1e-14 c_air). At 1e-3 Δx the Diesel/air run ends in a NaN at the
-/// first Diesel row at 18 crossing times; water/gas saturates near 5 % of c_air.
+/// first Diesel row at 18 crossing times (with or without the recalibration); water/gas,
+/// masses left as on the lattice, saturates near 5 % of c_air.
 #[test]
 #[ignore = "a jittered rest state is unstable (kinetic energy ×3 per crossing time, air alone too)"]
 fn jittered_interfaces_settle() {
