@@ -219,24 +219,28 @@ mod tests {
             let s = Sedov::new(dim, gamma).unwrap();
             let rel = (s.alpha() / alpha - 1.0).abs();
             println!(
-                "dim {dim} gamma {gamma}: xi0 = {:.5}, alpha = {:.5}",
+                "dim {dim} gamma {gamma}: xi0 = {:.5}, alpha = {:.5}, relative difference {rel:.1e} (bound 7e-4)",
                 s.xi0,
                 s.alpha()
             );
+            // the published α have four digits; the largest difference (planar, 4.5e-4) sets
+            // the bound at 1.5× it
             assert!(
-                rel < 1.5e-3,
+                rel < 7e-4,
                 "dim {dim} gamma {gamma}: alpha {} vs {alpha}",
                 s.alpha()
             );
         }
         let c = Sedov::new(2, 1.4).unwrap();
-        assert!((c.xi0 - 1.004).abs() < 1e-3, "cylindrical xi0 {}", c.xi0);
+        // the quoted three-digit ξ₀ (1.004, 1.033) to half a unit of their last digit
+        assert!((c.xi0 - 1.004).abs() < 5e-4, "cylindrical xi0 {}", c.xi0);
         let s = Sedov::new(3, 1.4).unwrap();
-        assert!((s.xi0 - 1.033).abs() < 1e-3, "spherical xi0 {}", s.xi0);
-        // spherical γ = 5/3: ξ₀ = 1.15167, the value of the supernova-remnant literature
+        assert!((s.xi0 - 1.033).abs() < 5e-4, "spherical xi0 {}", s.xi0);
+        // spherical γ = 5/3: ξ₀ = 1.15167, the value of the supernova-remnant literature, to
+        // half a unit of its fifth decimal
         let s = Sedov::new(3, 5.0 / 3.0).unwrap();
         assert!(
-            (s.xi0 - 1.15167).abs() < 5e-4,
+            (s.xi0 - 1.15167).abs() < 5e-6,
             "spherical 5/3 xi0 {}",
             s.xi0
         );
@@ -267,6 +271,8 @@ mod tests {
     /// equals the blast energy (the definition of ξ₀), here for γ = 5/3 cylindrical.
     #[test]
     fn energy_of_the_profiles_is_the_blast_energy() {
+        // the midpoint rule over 4,000 cells of the profile: measured −1.6e-7, 1.5× that
+        const BOUND_PROFILE_ENERGY: f64 = 2.4e-7;
         let (e, rho0, t, g) = (2.5, 1.3, 0.7, 5.0 / 3.0);
         let s = Sedov::new(2, g).unwrap();
         let rs = s.shock_radius(e, rho0, t);
@@ -278,7 +284,11 @@ mod tests {
             tot += (0.5 * rho * u * u + p / (g - 1.0)) * 2.0 * std::f64::consts::PI * r * rs
                 / n as f64;
         }
-        assert!((tot / e - 1.0).abs() < 2e-3, "energy {tot} vs {e}");
+        let rel = tot / e - 1.0;
+        println!(
+            "profile energy {tot:.8} against E = {e}: {rel:+.2e} (bound {BOUND_PROFILE_ENERGY:e})"
+        );
+        assert!(rel.abs() < BOUND_PROFILE_ENERGY, "energy {tot} vs {e}");
         assert!(Sedov::new(4, 1.4).is_err() && Sedov::new(2, 1.0).is_err());
     }
 
