@@ -95,9 +95,9 @@ t_end = 1.0
 
 /// The flat profile injects ρ v A t (the buffer's cells cover the opening's area and t is a
 /// whole number of layers at v): in 2-D exactly, to the round-off of adding 640 particle masses
-/// one by one (measured +1.7e-14, bound ±2.5e-14); in 3-D to the error of the quarter disc's
-/// area that the set-up takes from a midpoint rule over 20,000 strips (`disc_moments_in_box`
-/// in src/sim.rs; the chord's √ edge singularity: measured +3.9e-8, signed bound 0 .. 5.8e-8).
+/// one by one (measured +1.7e-14, bound ±2.5e-14); in 3-D likewise, the set-up taking the
+/// quarter disc's area in closed form (`disc_moments_in_box` in src/sim.rs), to the round-off
+/// of adding its ~480 particle masses (measured −9.5e-15, bound ±1.5e-14).
 /// A parabolic profile's buffer carries ρ ∫ v dA too, but each streamline at distance r
 /// releases whole particles, those that crossed the wall: v(r) t / Δx rounded to the nearest
 /// integer (the buffer's slots sit at half spacings), an error of up to ½ particle per
@@ -112,7 +112,7 @@ fn injected_mass_matches_the_flux() {
     for (dim, profile, lo, hi) in [
         (2, "{ kind = \"flat\" }", -2.5e-14, 2.5e-14),
         (2, "{ kind = \"parabolic\", edge_ratio = 0.5 }", 0.0, 4.7e-3),
-        (3, "{ kind = \"flat\" }", 0.0, 5.8e-8),
+        (3, "{ kind = \"flat\" }", -1.5e-14, 1.5e-14),
         (
             3,
             "{ kind = \"parabolic\", edge_ratio = 0.5 }",
