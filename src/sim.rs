@@ -105,8 +105,9 @@ fn target_rho_of(sim: &Simulation) -> Vec<f64> {
 }
 
 /// Area A and second moment ∫ r² dA of the disc of centre `c` and radius `r` inside the
-/// rectangle [lo, hi], in closed form (elementary integrals; cf. Gradshteyn & Ryzhik 2.271 for
-/// the chord integrals ∫ √(r² − t²) dt and ∫ t² √(r² − t²) dt). About the centre the rectangle
+/// rectangle [lo, hi], in closed form: the chord integrals ∫ √(r² − t²) dt, ∫ t² √(r² − t²) dt
+/// and ∫ (r² − t²)^{3/2} dt (elementary; Gradshteyn & Ryzhik 2.271) taken geometrically, as
+/// triangles and circular sectors, exact to round-off. About the centre the rectangle
 /// splits into its parts in the four quadrants; in each, mirrored to X, Y ≥ 0, the part
 /// [p0, p1] × [q0, q1] of the quarter disc is Q(p0, q0) − Q(p1, q0) − Q(p0, q1) + Q(p1, q1)
 /// by inclusion–exclusion over its corners, with Q(p, q) the piece {X ≥ p, Y ≥ q} of the
@@ -114,7 +115,7 @@ fn target_rho_of(sim: &Simulation) -> Vec<f64> {
 /// so a small piece clipped near the rim keeps its relative accuracy. A rectangle wholly
 /// inside the disc is taken directly.
 fn disc_moments_in_box(c: [f64; 2], r: f64, lo: [f64; 2], hi: [f64; 2]) -> (f64, f64) {
-    if r.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+    if r.is_nan() || r <= 0.0 {
         return (0.0, 0.0);
     }
     let (x0, x1) = (lo[0] - c[0], hi[0] - c[0]);
