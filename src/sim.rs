@@ -843,8 +843,26 @@ impl Simulation {
         let empty: &[f64] = &[];
         let mut x = [empty; 3];
         let mut v = [empty; 3];
+        // A Runge–Kutta stage's positions are not wrapped (the step wraps only its result), but
+        // the cell grid files a particle by its periodic cell and the sweep takes plain
+        // differences with that cell's image shift: a particle just outside [lo, hi) would be
+        // filed one period away from its coordinate and see every neighbour at ~L. Wrap the
+        // stage's positions on periodic axes first (only copies; the state is unchanged).
+        let bounds = &self.eval.bounds;
+        let wrapped: Vec<Option<Vec<f64>>> = (0..dim)
+            .map(|d| {
+                let xd = col(d, Field::pos(d));
+                bounds.needs_wrap(d, xd).then(|| {
+                    let mut c = xd.to_vec();
+                    bounds.wrap_axis(d, &mut c);
+                    c
+                })
+            })
+            .collect();
         for d in 0..dim {
-            x[d] = col(d, Field::pos(d));
+            x[d] = wrapped[d]
+                .as_deref()
+                .unwrap_or_else(|| col(d, Field::pos(d)));
             v[d] = col(dim + d, Field::vel(d));
         }
         let inp = RhsInput {

@@ -172,14 +172,25 @@ impl Boundaries {
     /// Wrap positions into [lo, hi) on periodic axes.
     pub fn wrap(&self, pos: &mut [&mut [f64]]) {
         for a in 0..self.dim {
-            if self.kind[a] == BoundaryKind::Periodic {
-                let (lo, l) = (self.lo[a], self.hi[a] - self.lo[a]);
-                for x in pos[a].iter_mut() {
-                    if *x < lo || *x >= lo + l {
-                        *x = lo + (*x - lo).rem_euclid(l);
-                        if *x >= lo + l {
-                            *x = lo;
-                        }
+            self.wrap_axis(a, pos[a]);
+        }
+    }
+
+    /// True when axis `a` is periodic and some coordinate `x` lies outside [lo, hi).
+    pub fn needs_wrap(&self, a: usize, x: &[f64]) -> bool {
+        self.kind[a] == BoundaryKind::Periodic
+            && x.iter().any(|&p| p < self.lo[a] || p >= self.hi[a])
+    }
+
+    /// Wrap the coordinates `x` of axis `a` into [lo, hi) when the axis is periodic.
+    pub fn wrap_axis(&self, a: usize, x: &mut [f64]) {
+        if self.kind[a] == BoundaryKind::Periodic {
+            let (lo, l) = (self.lo[a], self.hi[a] - self.lo[a]);
+            for x in x.iter_mut() {
+                if *x < lo || *x >= lo + l {
+                    *x = lo + (*x - lo).rem_euclid(l);
+                    if *x >= lo + l {
+                        *x = lo;
                     }
                 }
             }

@@ -5,6 +5,7 @@ mod acoustics;
 mod checkpoint;
 mod config_errors;
 mod jet;
+mod lattice;
 #[cfg(feature = "mpi")]
 mod mpi;
 mod multiphase;

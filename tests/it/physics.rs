@@ -405,14 +405,18 @@ fn threads_and_windows_bit_identical_and_lanes_agree() {
 /// integrator's truncation error: the drift must have the measured sign (a gain for the
 /// fixed-step Runge–Kutta schemes, a loss for the adaptive bs32) and at most 1.5 × its size.
 /// (The total mass is not checked: each particle's mass is a constant, so it cannot change.)
+/// Measured again after stage positions were wrapped before the pair search (issue 13): before,
+/// a particle that crossed the periodic boundary inside a step saw its neighbours a period
+/// away in the later stages, which inflated the drifts (rk2 8.8e-5, ssp_rk3 4.5e-5, rk4
+/// 9.2e-6) and made bs32's error control shrink its steps (t = 0.15 after 40 steps, now 0.39).
 #[test]
 fn conservation_in_periodic_box() {
     // (integrator, measured signed relative energy drift after 40 steps)
     for (integ, measured) in [
-        ("rk2", 8.849e-5),
-        ("ssp_rk3", 4.450e-5),
-        ("rk4", 9.158e-6),
-        ("bs32", -3.184e-7),
+        ("rk2", 3.143e-5),
+        ("ssp_rk3", 2.943e-6),
+        ("rk4", 5.722e-7),
+        ("bs32", -2.220e-6),
     ] {
         let mut l = scene(2, "periodic", "summation", true, "constant", 24);
         l.scene.time.integrator = toml::Value::String(integ.into()).try_into().unwrap();

@@ -295,9 +295,11 @@ fn check_channel(
 /// moves at U = 1 m/s (Re = 1). The exact transient (e.g. Morris, Fox & Zhu 1997, eq. 21) is
 /// v(y,t) = U y/L + Σ_n (2U/(nπ)) (−1)^n sin(nπy/L) exp(−n²π²νt/L²). Split operator, profile
 /// (row averages) against U: at t = 0.1 L²/ν within 0.25 % (measured 0.17 %; ν 30 % low is
-/// 8.6 % away), at 0.6 L²/ν within 0.96 % (measured 0.64 %). The paper's nested operator never
-/// damps the 2Δx zig-zag mode the impulsive start excites: a particle error above 7 % at
-/// 0.6 L²/ν (measured 10.9–11.3 %, the split operator's 2.1 %).
+/// 8.6 % away), at 0.6 L²/ν within 0.96 % (measured 0.63 %). The paper's nested operator is
+/// worse: a particle error above 1.5 % at 0.6 L²/ν (measured 2.23 %, the split operator's
+/// 0.63 %). Before stage positions were wrapped for the pair search (issue 13), particles that
+/// crossed the periodic boundary inside a step saw their neighbours a period away, and the
+/// largest particle errors read 10.9–11.3 % (nested) and 2.1 % (split): those were that bug.
 #[test]
 fn couette_flow_reaches_the_analytic_profile() {
     let (l, u) = (1.0f64, 1.0f64);
@@ -319,7 +321,7 @@ fn couette_flow_reaches_the_analytic_profile() {
         early: 0.1,
         early_profile: 0.0025,
         late_profile: 0.0096,
-        nested_particle_above: 0.07,
+        nested_particle_above: 0.015,
     };
     check_channel("Couette", wall, "", exact, u, b);
 }
@@ -329,7 +331,8 @@ fn couette_flow_reaches_the_analytic_profile() {
 /// Fox & Zhu 1997, eq. 22): v(y,t) = g y (L − y)/(2ν) − Σ_{n odd} 4gL²/(νπ³n³) sin(nπy/L)
 /// exp(−n²π²νt/L²). Split operator, profile against the centre-line speed: at 0.1 L²/ν within
 /// 0.2 % (measured 0.14 %; ν 30 % low is 7.5 % away), at 0.6 L²/ν within 0.88 % (measured
-/// 0.59 %). Nested operator: a particle error above 20 % at 0.6 L²/ν (measured 30.7 %).
+/// 0.60 %). Nested operator: a particle error above 20 % at 0.6 L²/ν (measured 27.0 %; 30.7 %
+/// before stage positions were wrapped for the pair search).
 #[test]
 fn poiseuille_flow_reaches_the_analytic_profile() {
     let (l, nu0) = (1.0f64, 1.0f64);
