@@ -24,8 +24,9 @@
 //!     pair Laplacian (1/ρ_i) Σ_j V_j (η̃_i + η̃_j) (x_ij·∇_iW_ij)/(r² + 0.01h²) v_ij for ∇·(ηG)
 //!     (Brookshaw 1985; Morris, Fox & Zhu 1997 eq. 8), η̃_i = η_i D/M_i normalised by the lattice
 //!     moment M_i = −Σ_j V_j F_ij r⁴/(r² + 0.01h²). The nested form cannot see the 2Δx mode
-//!     (its G vanishes), so walls drive a zig-zag it never damps: the split form's compact
-//!     Laplacian does. Heating: −(1/2ρ_i) Σ_j v_ij·(the pair's viscous momentum term), which
+//!     (its G vanishes), so the zig-zag that no-slip walls drive in Poiseuille flow is not
+//!     damped (worst particle 27 % off in `tests/it/viscosity.rs`; Couette 2.2 %): the split
+//!     form's compact Laplacian damps it. Heating: −(1/2ρ_i) Σ_j v_ij·(the pair's viscous momentum term), which
 //!     conserves the total energy exactly.
 //!
 //! ## Separate multi-phase fluids (paper §1.3, after Ott 1999)
