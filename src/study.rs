@@ -536,8 +536,24 @@ pub fn has_reference(scene: &config::Scene, spec: &ErrorSpec) -> bool {
     }
 }
 
+/// The signed shock-radius error r_s,measured / r_s,exact − 1 of a Sedov scene's state: the
+/// half-height of the density profile binned at the mean spacing
+/// ([`validation::sedov::measured_shock_radius`]) against the similarity solution.
+pub fn sedov_shock_radius_error(sim: &Simulation) -> Result<f64> {
+    let spec = ErrorSpec {
+        measure: Measure::ShockRadius,
+        field: FieldName::Rho,
+    };
+    sedov_signed(sim, &spec, None)
+}
+
 /// Sedov errors: the shock radius (relative) or a norm of ρ or p over r < 1.5 r_s.
 fn sedov_measure(sim: &Simulation, spec: &ErrorSpec, norm: Option<Norm>) -> Result<f64> {
+    Ok(sedov_signed(sim, spec, norm)?.abs())
+}
+
+/// [`sedov_measure`] with the shock radius's error signed (a norm is never negative).
+fn sedov_signed(sim: &Simulation, spec: &ErrorSpec, norm: Option<Norm>) -> Result<f64> {
     let sc = &sim.scene;
     let Some(config::Validation::Sedov {
         center,
@@ -581,7 +597,7 @@ fn sedov_measure(sim: &Simulation, spec: &ErrorSpec, norm: Option<Norm>) -> Resu
                 validation::sedov::measured_shock_radius(&r, f, *rho0, bin).ok_or_else(|| {
                     Error::Other("Sedov: no shock found in the density profile".into())
                 })?;
-            Ok((m / rs - 1.0).abs())
+            Ok(m / rs - 1.0)
         }
         Some(norm) => {
             let exact = |ri: f64| {

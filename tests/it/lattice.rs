@@ -205,25 +205,7 @@ snapshot_interval = 1.0
     let air = &l.materials[0];
     let c = air.p_cs(22.4, air.u_from_p(22.4, 5.0e6)).1;
     if jitter > 0.0 {
-        let target = sim.store.get(Field::Rho).to_vec();
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-        };
-        for f in [Field::X, Field::Y] {
-            for v in sim.store.get_mut(f).iter_mut() {
-                *v += jitter * dx * next();
-            }
-        }
-        let ids = sim.store.ids().to_vec();
-        sim.sort();
-        let at: std::collections::HashMap<u64, f64> = ids.into_iter().zip(target).collect();
-        let target: Vec<f64> = sim.store.ids().iter().map(|id| at[id]).collect();
-        sim.refresh_derived();
-        sim.calibrate_masses(&target);
+        crate::util::jitter_keeping_densities(&mut sim, jitter * dx);
     }
     let tau = 2.0 * sim.h_max() / c;
     let mut ke = Vec::new();

@@ -55,27 +55,7 @@ fn static_interface(label: &str, overrides: &[&str], jitter: f64) -> Interface {
         .p_cs(rho_air, air.u_from_p(rho_air, l.scene.regions[1].p))
         .1;
     if jitter > 0.0 {
-        let target = sim.store.get(Field::Rho).to_vec();
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            // 64-bit LCG (Knuth's MMIX constants), top 53 bits as a uniform in [-1, 1)
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-        };
-        for f in [Field::X, Field::Y] {
-            for v in sim.store.get_mut(f).iter_mut() {
-                *v += jitter * dx * next();
-            }
-        }
-        // the target densities in the new canonical order
-        let ids = sim.store.ids().to_vec();
-        sim.sort();
-        let at: std::collections::HashMap<u64, f64> = ids.into_iter().zip(target).collect();
-        let target: Vec<f64> = sim.store.ids().iter().map(|id| at[id]).collect();
-        sim.refresh_derived();
-        sim.calibrate_masses(&target);
+        crate::util::jitter_keeping_densities(&mut sim, jitter * dx);
     }
     let fluid = sim.store.col(Field::Fluid).u64().to_vec();
     let extent = |sim: &Simulation| -> (f64, f64) {

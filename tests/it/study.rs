@@ -115,8 +115,6 @@ fn bad_study_files_name_the_file_and_key() {
 /// `resolution`, measured as the study does (half-height of the binned density profile, bins
 /// of one mean spacing, against [`jetsph::validation::sedov::Sedov::shock_radius`]).
 fn sedov_signed_error(scene: &str, resolution: f64) -> f64 {
-    use jetsph::particles::Field;
-    use jetsph::validation::sedov::{measured_shock_radius, Sedov};
     let l = jetsph::config::load(
         &root().join(scene),
         &[format!("scene.resolution={resolution}")],
@@ -134,38 +132,7 @@ fn sedov_signed_error(scene: &str, resolution: f64) -> f64 {
         sim.step,
         wall.elapsed().as_secs_f64()
     );
-    let sc = &sim.scene;
-    let Some(jetsph::config::Validation::Sedov {
-        center,
-        energy,
-        rho0,
-    }) = &sc.validation
-    else {
-        panic!("{scene}: no sedov reference")
-    };
-    let jetsph::eos::Eos::IdealGas { gamma } = sc.fluids[0].eos else {
-        panic!("{scene}: not an ideal gas")
-    };
-    let d = sc.dim();
-    let n = sim.store.len();
-    let cols = [Field::X, Field::Y, Field::Z];
-    let r: Vec<f64> = (0..n)
-        .map(|i| {
-            (0..d)
-                .map(|a| (sim.store.get(cols[a])[i] - center[a]).powi(2))
-                .sum::<f64>()
-                .sqrt()
-        })
-        .collect();
-    let vol: f64 = (0..d)
-        .map(|a| sc.domain.max[a] - sc.domain.min[a])
-        .product();
-    let bin = (vol / n as f64).powf(1.0 / d as f64);
-    let m = measured_shock_radius(&r, sim.store.get(Field::Rho), *rho0, bin).expect("a shock");
-    let rs = Sedov::new(d, gamma)
-        .unwrap()
-        .shock_radius(*energy, *rho0, sim.t - sc.time.t_start);
-    m / rs - 1.0
+    jetsph::study::sedov_shock_radius_error(&sim).unwrap()
 }
 
 /// Check a Sedov quick study's one error (`errs`) against the scene run here: the study's

@@ -25,3 +25,31 @@ pub fn jetsph(args: &[&str]) -> Output {
         .output()
         .expect("cannot start the jetsph binary")
 }
+
+/// Move every particle of `sim` by up to ±`amp` in x and y (a deterministic 64-bit LCG, Knuth's
+/// MMIX constants, top 53 bits as a uniform in [−1, 1)) and recalibrate the masses so that each
+/// particle keeps the density it had before (the jittered starts of `multiphase` and
+/// `lattice`).
+pub fn jitter_keeping_densities(sim: &mut jetsph::sim::Simulation, amp: f64) {
+    use jetsph::particles::Field;
+    let target = sim.store.get(Field::Rho).to_vec();
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    };
+    for f in [Field::X, Field::Y] {
+        for v in sim.store.get_mut(f).iter_mut() {
+            *v += amp * next();
+        }
+    }
+    // the target densities in the new canonical order
+    let ids = sim.store.ids().to_vec();
+    sim.sort();
+    let at: std::collections::HashMap<u64, f64> = ids.into_iter().zip(target).collect();
+    let target: Vec<f64> = sim.store.ids().iter().map(|id| at[id]).collect();
+    sim.refresh_derived();
+    sim.calibrate_masses(&target);
+}
