@@ -137,19 +137,22 @@ fn quarter_resolution_standard_jet_reaches_the_papers_penetration() {
     ids.sort_unstable();
     ids.dedup();
     println!(
-        "quarter-resolution standard jet: {} particles at t = {:.3} µs, {} steps, {:.1} s wall; jet tip {:.3} mm; mass error {dm:.2e}; injected {inj:.4e} kg vs ρ v r t = {expected:.4e} kg ({:+.3} %)",
+        "quarter-resolution standard jet: {} particles at t = {:.3} µs, {} steps, {:.1} s wall; jet tip {:.3} mm; mass error {dm:.2e}; injected {inj:.6e} kg vs ρ v r t = {expected:.6e} kg ({:+.3e} relative)",
         sim.store.len(),
         sim.t * 1e6,
         sim.step,
         secs,
         tip * 1e3,
-        100.0 * (inj / expected - 1.0)
+        inj / expected - 1.0
     );
     assert_eq!(ids.len(), sim.store.len(), "duplicated particle ids");
     check_tip("quarter-resolution standard jet", &sim, tip1, tip);
-    assert!(dm < 1e-10, "mass error {dm}");
+    // round-off of summing the masses of 67,800 particles (measured 6.2e-12) and of the
+    // injected ones (200 whole layers at t = 2 µs: measured −9.2e-14): 1.5× each
+    println!("bounds: mass error 9.3e-12, injected ±1.4e-13 relative");
+    assert!(dm < 9.3e-12, "mass error {dm}");
     assert!(
-        (inj / expected - 1.0).abs() < 0.01,
+        (inj / expected - 1.0).abs() < 1.4e-13,
         "injected {inj} vs {expected}"
     );
 }
