@@ -8,6 +8,7 @@ mod jet;
 #[cfg(feature = "mpi")]
 mod mpi;
 mod multiphase;
+mod mutants_gaps;
 mod nozzle;
 mod physics;
 mod sod;
