@@ -455,17 +455,21 @@ fn max_rel(a: &[f64], b: &[f64]) -> f64 {
     e / scale
 }
 
-/// The multi-phase pass with a stiffened-gas liquid beside an ideal gas, against the O(N²)
-/// reference. With ideal gases only (`physics::two_fluid_sweep_matches_reference`) the partial
-/// density ρ_k cancels out of p_k = (γ − 1) ρ̂_k ū_k and of c_k², so a wrong self term of ρ_k
-/// (the sweep's `ms[3·own + 1]`) goes unseen; p_∞ makes p depend on ρ̂_k itself.
+/// The multi-phase pass with a liquid beside an ideal gas, against the O(N²) reference. With
+/// ideal or stiffened gases only the partial density ρ_k cancels out of p_k and c_k² (they
+/// depend on ρ̂_k ū_k = Σ_{j∈k} m_j u_j W_ij / a_k), so a wrong self term of ρ_k (the sweep's
+/// `ms[3·own + 1]`) goes unseen by `physics::two_fluid_sweep_matches_reference`; a barotropic
+/// (Tait) liquid's pressure depends on ρ̂_k itself.
 #[test]
-fn stiffened_two_fluid_sweep_matches_reference() {
+fn liquid_two_fluid_sweep_matches_reference() {
     use jetsph::particles::Field;
     use jetsph::sweep::{LaneKind, RhsOutput};
-    for (boundary, mp) in [
-        ("wall", "fraction_weighted"),
-        ("periodic", "partial_density"),
+    let stiffened = "kind = \"stiffened_gas\", gamma = 4.0, p_inf = 5.0";
+    let tait = "kind = \"tait\", rho0 = 10.0, c0 = 3.0, gamma = 7.0, p0 = 1.0";
+    for (boundary, mp, liquid) in [
+        ("wall", "fraction_weighted", tait),
+        ("periodic", "partial_density", tait),
+        ("wall", "fraction_weighted", stiffened),
     ] {
         let text = format!(
             r#"
@@ -487,7 +491,7 @@ name = "gas"
 eos = {{ kind = "ideal_gas", gamma = 1.4 }}
 [[fluids]]
 name = "liquid"
-eos = {{ kind = "stiffened_gas", gamma = 4.0, p_inf = 5.0 }}
+eos = {{ {liquid} }}
 [[regions]]
 fluid = "liquid"
 min = [0.0, 0.0]
@@ -531,7 +535,7 @@ t_end = 1.0
             let mut out = RhsOutput::default();
             sim.rhs(None, &mut out);
             let r = reference_of(&sim);
-            let tag = format!("{boundary} {mp} {lane:?}");
+            let tag = format!("{boundary} {mp} {liquid} {lane:?}");
             let e_rho = max_rel(sim.store.get(Field::Rho), &r.rho);
             let e_p = max_rel(sim.store.get(Field::P), &r.p);
             let frac = sim.store.get(Field::Frac);
