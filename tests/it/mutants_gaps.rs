@@ -372,6 +372,15 @@ fn reported_memory_is_the_pair_arrays_held() {
                     held <= 4 * s.window_peak_bytes + 512 * n + (1 << 16),
                     "{what}"
                 );
+                if window == usize::MAX && t == 8 {
+                    // every block is live at once, so the pool is the peak window: the rest is
+                    // ≤ 13 f64 columns and 2 u32 grid columns per particle (capacity ≤ 2 × length)
+                    let rest = held - s.window_peak_bytes;
+                    assert!(
+                        rest <= 2 * (13 * 8 + 8) * n + 4096,
+                        "{what}: {rest} B per-particle"
+                    );
+                }
             }
         }
     }
