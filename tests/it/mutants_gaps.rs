@@ -381,6 +381,14 @@ fn reported_memory_is_the_pair_arrays_held() {
                         "{what}: {rest} B per-particle"
                     );
                 }
+                // pair counters: one more evaluation adds its pairs
+                sim.rhs(None, &mut RhsOutput::default());
+                let s2 = &sim.eval.stats;
+                assert!(s2.last_pairs > 0 && s2.evaluations == s.evaluations + 1);
+                assert_eq!(
+                    s2.pair_interactions,
+                    s.pair_interactions + s2.last_pairs as u64
+                );
             }
         }
     }
