@@ -627,3 +627,44 @@ fn tabulated_eos_between_nodes() {
     assert!((cs - 12.5).abs() < 1e-12, "cs {cs}");
     assert!((p - 2.0).abs() < 1e-12, "p {p}");
 }
+
+/// Physical viscosity against the O(N²) reference with a non-zero, non-linear velocity field:
+/// `physics::viscous_sweep_matches_reference` starts from rest, where the velocity gradient,
+/// the stress and the split operator's pair Laplacian (and its lattice moment M_i) all vanish.
+#[test]
+fn viscous_sweep_matches_reference_in_motion() {
+    use jetsph::particles::Field;
+    use jetsph::sweep::{LaneKind, RhsOutput};
+    let visc = "viscosity = { shear = 0.02, bulk = 0.01 }";
+    for op in ["split", "nested"] {
+        for (smoothing, lane) in [
+            ("constant", LaneKind::Scalar),
+            ("variable", LaneKind::F64x4),
+        ] {
+            let hydro = format!("density = \"summation\"\nviscous_operator = \"{op}\"");
+            let mut sim = scene(2, smoothing, &hydro, visc);
+            assert!(sim.eval.phys.passes().contains(&"velocity_gradient"));
+            sim.eval.lane = lane;
+            let n = sim.store.len();
+            for i in 0..n {
+                let (x, y) = (
+                    sim.store.get(Field::pos(0))[i],
+                    sim.store.get(Field::pos(1))[i],
+                );
+                let tau = 2.0 * std::f64::consts::PI;
+                sim.store.get_mut(Field::vel(0))[i] = (tau * y).sin() + 0.3 * (tau * x).cos();
+                sim.store.get_mut(Field::vel(1))[i] = 0.5 * (tau * x).sin() * (tau * y).cos();
+            }
+            let mut out = RhsOutput::default();
+            sim.rhs(None, &mut out);
+            let r = reference_of(&sim);
+            let tag = format!("{op} {smoothing} {lane:?}");
+            for d in 0..2 {
+                let e = max_rel(&out.a[d], &r.a[d]);
+                assert!(e < 1e-10, "{tag}: a[{d}] differs by {e:e}");
+            }
+            let e_du = max_rel(&out.du, &r.du);
+            assert!(e_du < 1e-10, "{tag}: du/dt differs by {e_du:e}");
+        }
+    }
+}
