@@ -9,6 +9,7 @@ mod lattice;
 #[cfg(feature = "mpi")]
 mod mpi;
 mod multiphase;
+mod mutants_gaps;
 mod nozzle;
 mod physics;
 mod sod;
