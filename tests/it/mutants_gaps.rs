@@ -1,6 +1,7 @@
 //! Tests written for mutants that the fast test filter of `tools/mutants` missed
 //! (docs/mutants.md): each names the code it holds down.
 
+use crate::physics::{jiggle, max_rel, sweep_and_reference, two_fluid_scene_with};
 use jetsph::boundary::{Boundaries, GhostSet};
 use jetsph::config::BoundaryKind;
 
@@ -414,64 +415,6 @@ fn controller_proposal_follows_the_error() {
     }
 }
 
-/// The O(N²) reference's frame for the simulation's current state and the evaluator's ghosts
-/// (as in `physics.rs`).
-fn reference_of(sim: &jetsph::sim::Simulation) -> jetsph::physics::reference::Reference {
-    use jetsph::config::DensityMethod;
-    use jetsph::particles::Field;
-    use jetsph::physics::reference;
-    let st = &sim.store;
-    let empty: &[f64] = &[];
-    let (mut x, mut v) = ([empty; 3], [empty; 3]);
-    for d in 0..sim.dim() {
-        x[d] = st.get(Field::pos(d));
-        v[d] = st.get(Field::vel(d));
-    }
-    let h: Vec<f64> = (0..st.len()).map(|i| sim.h_of(i)).collect();
-    let extra = match sim.scene.hydro.density {
-        DensityMethod::Continuity => Some(st.get(Field::Rho)),
-        DensityMethod::VolumeEvolved => Some(st.get(Field::Vol)),
-        _ => None,
-    };
-    let fluid = if st.has(Field::Fluid) {
-        st.col(Field::Fluid).u64()
-    } else {
-        &[]
-    };
-    let e = &sim.eval;
-    let (mut frame, ghost_of) = reference::frame_for(
-        &e.phys,
-        x,
-        v,
-        st.get(Field::U),
-        st.get(Field::M),
-        &h,
-        fluid,
-        extra,
-        &e.ghosts,
-    );
-    reference::evaluate(
-        &e.phys,
-        &e.geo,
-        &mut frame,
-        &ghost_of,
-        &e.ghosts.sign,
-        &e.ghosts.vsign,
-    )
-}
-
-fn max_rel(a: &[f64], b: &[f64]) -> f64 {
-    assert_eq!(a.len(), b.len());
-    let scale = b.iter().map(|x| x.abs()).fold(0.0, f64::max).max(1e-300);
-    let e = a
-        .iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max);
-    assert!(e.is_finite() && a.iter().all(|x| x.is_finite()));
-    e / scale
-}
-
 /// The multi-phase pass with a liquid beside an ideal gas, against the O(N²) reference. With
 /// ideal or stiffened gases only the partial density ρ_k cancels out of p_k and c_k² (they
 /// depend on ρ̂_k ū_k = Σ_{j∈k} m_j u_j W_ij / a_k), so a wrong self term of ρ_k (the sweep's
@@ -480,7 +423,7 @@ fn max_rel(a: &[f64], b: &[f64]) -> f64 {
 #[test]
 fn liquid_two_fluid_sweep_matches_reference() {
     use jetsph::particles::Field;
-    use jetsph::sweep::{LaneKind, RhsOutput};
+    use jetsph::sweep::LaneKind;
     let stiffened = "kind = \"stiffened_gas\", gamma = 4.0, p_inf = 5.0";
     let tait = "kind = \"tait\", rho0 = 10.0, c0 = 3.0, gamma = 7.0, p0 = 1.0";
     for (boundary, mp, liquid) in [
@@ -488,70 +431,13 @@ fn liquid_two_fluid_sweep_matches_reference() {
         ("periodic", "partial_density", tait),
         ("wall", "fraction_weighted", stiffened),
     ] {
-        let text = format!(
-            r#"
-[scene]
-name = "two"
-dimension = 2
-[domain]
-min = [0.0, 0.0]
-max = [1.0, 1.0]
-boundary = ["periodic", "{boundary}"]
-[kernel]
-kind = "wendland_c2"
-neighbours = 30.0
-[hydro]
-density = "volume_summation"
-multiphase = "{mp}"
-[[fluids]]
-name = "gas"
-eos = {{ kind = "ideal_gas", gamma = 1.4 }}
-[[fluids]]
-name = "liquid"
-eos = {{ {liquid} }}
-[[regions]]
-fluid = "liquid"
-min = [0.0, 0.0]
-max = [1.0, 0.5]
-particles = [16, 8]
-rho = 10.0
-p = 1.0
-perturbation = {{ kind = "random", amplitude = 0.1, seed = 3 }}
-[[regions]]
-fluid = "gas"
-min = [0.0, 0.5]
-max = [1.0, 1.0]
-particles = [16, 8]
-rho = 1.0
-p = 1.0
-perturbation = {{ kind = "random", amplitude = 0.1, seed = 4 }}
-[time]
-t_end = 1.0
-"#
-        );
-        let l = jetsph::config::load_str(&text, std::path::Path::new("two.toml"), &[]).unwrap();
+        let l = two_fluid_scene_with(boundary, mp, false, 16, liquid);
         for lane in [LaneKind::Scalar, LaneKind::F64x4] {
             let mut sim = jetsph::sim::Simulation::new(&l).unwrap();
             sim.eval.lane = lane;
             // an irregular lattice (deterministic), so that no force component vanishes
-            let mut s = 12345u64;
-            let mut rnd = move || {
-                s = s
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-            };
-            for d in 0..2 {
-                for x in sim.store.get_mut(Field::pos(d)).iter_mut() {
-                    *x = (*x + 0.02 * rnd()).clamp(1e-6, 1.0 - 1e-6);
-                }
-            }
-            for u in sim.store.get_mut(Field::U).iter_mut() {
-                *u *= 1.0 + 0.2 * rnd();
-            }
-            let mut out = RhsOutput::default();
-            sim.rhs(None, &mut out);
-            let r = reference_of(&sim);
+            jiggle(&mut sim, 0.02);
+            let (out, r) = sweep_and_reference(&mut sim);
             let tag = format!("{boundary} {mp} {liquid} {lane:?}");
             let e_rho = max_rel(sim.store.get(Field::Rho), &r.rho);
             let e_p = max_rel(sim.store.get(Field::P), &r.p);
@@ -634,7 +520,7 @@ fn tabulated_eos_between_nodes() {
 #[test]
 fn viscous_sweep_matches_reference_in_motion() {
     use jetsph::particles::Field;
-    use jetsph::sweep::{LaneKind, RhsOutput};
+    use jetsph::sweep::LaneKind;
     let visc = "viscosity = { shear = 0.02, bulk = 0.01 }";
     for op in ["split", "nested"] {
         for (smoothing, lane) in [
@@ -655,9 +541,7 @@ fn viscous_sweep_matches_reference_in_motion() {
                 sim.store.get_mut(Field::vel(0))[i] = (tau * y).sin() + 0.3 * (tau * x).cos();
                 sim.store.get_mut(Field::vel(1))[i] = 0.5 * (tau * x).sin() * (tau * y).cos();
             }
-            let mut out = RhsOutput::default();
-            sim.rhs(None, &mut out);
-            let r = reference_of(&sim);
+            let (out, r) = sweep_and_reference(&mut sim);
             let tag = format!("{op} {smoothing} {lane:?}");
             for d in 0..2 {
                 let e = max_rel(&out.a[d], &r.a[d]);

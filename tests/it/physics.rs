@@ -78,7 +78,7 @@ t_end = 1.0
 }
 
 /// Displace particles randomly (deterministic) so the lattice is irregular, and vary u.
-fn jiggle(sim: &mut Simulation, amp: f64) {
+pub(crate) fn jiggle(sim: &mut Simulation, amp: f64) {
     use jetsph::particles::Field;
     let dim = sim.dim();
     let n = sim.store.len();
@@ -110,7 +110,7 @@ fn jiggle(sim: &mut Simulation, amp: f64) {
 
 /// The sweep's right-hand side of `sim`'s current state, and the O(N²) reference's on the same
 /// particles and ghosts.
-fn sweep_and_reference(sim: &mut Simulation) -> (RhsOutput, reference::Reference) {
+pub(crate) fn sweep_and_reference(sim: &mut Simulation) -> (RhsOutput, reference::Reference) {
     let mut out = RhsOutput::default();
     sim.rhs(None, &mut out);
     let (mut frame, ghost_of) = reference_frame(sim);
@@ -160,7 +160,8 @@ fn reference_frame(sim: &Simulation) -> (jetsph::physics::Frame, Vec<u32>) {
     )
 }
 
-fn max_rel(a: &[f64], b: &[f64]) -> f64 {
+pub(crate) fn max_rel(a: &[f64], b: &[f64]) -> f64 {
+    assert!(a.iter().all(|x| x.is_finite()), "non-finite value");
     let scale = b.iter().map(|x| x.abs()).fold(0.0, f64::max).max(1e-300);
     a.iter()
         .zip(b)
@@ -533,6 +534,23 @@ fn naive_baseline_matches_reference() {
 /// A 2-D two-fluid scene: a heavy fluid (ρ = 10) below y = 0.5, a light one (ρ = 1) above, both
 /// ideal gases at p = 1, equal particle spacing (so masses differ tenfold).
 fn two_fluid_scene(boundary: &str, multiphase: &str, av: bool, n: usize) -> LoadedScene {
+    two_fluid_scene_with(
+        boundary,
+        multiphase,
+        av,
+        n,
+        "kind = \"ideal_gas\", gamma = 1.4",
+    )
+}
+
+/// [`two_fluid_scene`] with the heavy fluid's EOS (the inside of its `eos = { … }` table).
+pub(crate) fn two_fluid_scene_with(
+    boundary: &str,
+    multiphase: &str,
+    av: bool,
+    n: usize,
+    heavy_eos: &str,
+) -> LoadedScene {
     let av = if av {
         "artificial_viscosity = { alpha = 1.0, beta = 2.0 }"
     } else {
@@ -559,7 +577,7 @@ name = "light"
 eos = {{ kind = "ideal_gas", gamma = 1.6666666666666667 }}
 [[fluids]]
 name = "heavy"
-eos = {{ kind = "ideal_gas", gamma = 1.4 }}
+eos = {{ {heavy_eos} }}
 [[regions]]
 fluid = "heavy"
 min = [0.0, 0.0]
