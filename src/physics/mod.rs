@@ -173,18 +173,6 @@ pub struct Frame {
     pub eta: Vec<f64>,
 }
 
-/// Index of the symmetric tensor component (a, b) among the D(D+1)/2 stored ones:
-/// 1-D xx; 2-D xx, xy, yy; 3-D xx, xy, xz, yy, yz, zz.
-#[inline(always)]
-pub fn stress_index(a: usize, b: usize, dim: usize) -> usize {
-    let (a, b) = if a <= b { (a, b) } else { (b, a) };
-    match dim {
-        1 => 0,
-        2 => a + b,
-        _ => [[0, 1, 2], [1, 3, 4], [2, 4, 5]][a][b],
-    }
-}
-
 /// Velocity-gradient pass (paper §3.4, Flebbe et al. 1994: second derivatives as two first
 /// derivatives): G_i^{ab} = ∂_b v^a = Σ_j V_j (v_j − v_i)^a ∂_b W_ij = −Σ_j V_j v_ij^a F_ij dx^b,
 /// D² components per particle (row-major) into `out`. With `h_lap` (the split viscous
