@@ -13,6 +13,11 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Relative margin of the nearest-face rule at a nozzle plate's corner: a mirror image as far
+/// from the channel's face as from the lower-x wall (lattice points on the diagonal, equal up
+/// to round-off) belongs to the wall's ghosts, so that it is made exactly once.
+const TIE: f64 = 1e-9;
+
 /// Boundary treatment of one axis.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -139,7 +144,13 @@ impl Boundaries {
                         };
                         self.in_opening(y, z)
                     };
-                    if inside < hk && !open {
+                    // beside a 2-D opening the plate's mirror region is shared with the
+                    // channel's ghosts: this wall keeps the images nearer to its own face
+                    let channel = a == 0 && side == 0 && self.dim == 2 && !open && {
+                        let y = if k < n { x[1][k] } else { g.x[1][k - n] };
+                        self.nearer_channel_face(y, inside)
+                    };
+                    if inside < hk && !open && !channel {
                         let of = if k < n { k as u32 } else { g.of[k - n] };
                         let mut sign = if k < n { [1.0; 3] } else { g.sign[k - n] };
                         let mut vsign = if k < n { [1.0; 3] } else { g.vsign[k - n] };
@@ -172,6 +183,65 @@ impl Boundaries {
                         g.sign.push(sign);
                         g.vsign.push(vsign);
                     }
+                }
+            }
+        }
+        self.channel_ghosts(x, v, h, g);
+    }
+
+    /// The faces y = c ± r of the 2-D openings' channels that lie inside the domain (a face on
+    /// or beyond the domain's own wall is that wall).
+    fn channel_faces(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        // (face, side): side +1 for the face above the opening, −1 below
+        self.openings
+            .iter()
+            .flat_map(|(c, r)| [(c[0] + r, 1.0), (c[0] - r, -1.0)])
+            .filter(move |&(f, _)| f > self.lo[1] && f < self.hi[1])
+    }
+
+    /// True when the mirror image, across the lower-x wall, of a particle at transverse
+    /// position `y` and distance `depth` from that wall lies in a nozzle plate's mirror region
+    /// nearer to a channel face than to the wall: that part belongs to the channel's ghosts
+    /// (the nearest-face rule at a concave corner, so the region is filled once).
+    fn nearer_channel_face(&self, y: f64, depth: f64) -> bool {
+        self.channel_faces().any(|(f, side)| {
+            side * (y - f) > 0.0 && side * (y - f) < depth - TIE * (depth + side * (y - f))
+        })
+    }
+
+    /// Mirror ghosts of the nozzle buffer across the walls of its 2-D channel (the faces
+    /// y = c ± r behind the lower-x wall), so that the buffer's outermost rows have a full
+    /// neighbourhood (Monaghan 1994 §3 mirrors, free slip: the buffer's velocity is prescribed);
+    /// each keeps only the images nearer to its face than to the lower-x wall, whose own
+    /// ghosts fill the rest of the plate's region.
+    fn channel_ghosts(&self, x: [&[f64]; 3], v: [&[f64]; 3], h: &[f64], g: &mut GhostSet) {
+        if self.dim != 2
+            || self.openings.is_empty()
+            || self.kind[0] != BoundaryKind::Wall && self.kind[0] != BoundaryKind::NoSlipWall
+        {
+            return;
+        }
+        let faces: Vec<(f64, f64)> = self.channel_faces().collect();
+        for k in 0..h.len() {
+            let depth = self.lo[0] - x[0][k];
+            if depth <= 0.0 {
+                continue; // only the buffer sits behind the wall
+            }
+            for &(f, side) in &faces {
+                let gap = side * (f - x[1][k]);
+                if gap > 0.0
+                    && gap < h[k]
+                    && gap < depth - TIE * (depth + gap)
+                    && self.in_opening(x[1][k], 0.0)
+                {
+                    g.x[0].push(x[0][k]);
+                    g.x[1].push(2.0 * f - x[1][k]);
+                    g.v[0].push(v[0][k]);
+                    g.v[1].push(-v[1][k]);
+                    g.h.push(h[k]);
+                    g.of.push(k as u32);
+                    g.sign.push([1.0, -1.0, 1.0]);
+                    g.vsign.push([1.0, -1.0, 1.0]);
                 }
             }
         }

@@ -6,6 +6,7 @@
 use super::setup::Seeds;
 use super::Simulation;
 use crate::config::{LoadedScene, Scene};
+use crate::kernel::Kernel;
 use crate::particles::Field;
 
 /// What a particle is: the value of its `kind` column (scenes with a nozzle only; without
@@ -32,7 +33,6 @@ impl Kind {
 /// disc's exact area and with the profile's radius scaled so the injected flux ρ ∫ v dA is
 /// exact; marked [`Kind::Nozzle`].
 pub(super) fn buffers(s: &Scene, loaded: &LoadedScene, seeds: &mut Seeds) {
-    let dim = s.dim();
     let Seeds {
         pos,
         vel,
@@ -48,96 +48,14 @@ pub(super) fn buffers(s: &Scene, loaded: &LoadedScene, seeds: &mut Seeds) {
             .iter()
             .position(|f| f.name == nz.fluid)
             .unwrap_or(0);
-        let (layers, spacing) = s.nozzle_layers(nz);
+        let lat = lattice(s, nz);
         let x_lo = s.domain.min[0];
-        let mut transverse: Vec<(f64, f64, f64)> = Vec::new();
-        let axis_pts = |a: usize, c: f64| -> Vec<f64> {
-            let lo = (c - nz.radius).max(s.domain.min[a]);
-            let hi = (c + nz.radius).min(s.domain.max[a]);
-            let cnt = (((hi - lo) / spacing).round() as usize).max(1);
-            (0..cnt)
-                .map(|j| lo + (j as f64 + 0.5) * (hi - lo) / cnt as f64)
-                .collect()
-        };
-        let ys = axis_pts(1, nz.center[0]);
-        let zs = if dim == 3 {
-            axis_pts(2, nz.center[1])
-        } else {
-            vec![0.0]
-        };
-        let dy = if ys.len() > 1 { ys[1] - ys[0] } else { spacing };
-        let dz = if dim == 3 && zs.len() > 1 {
-            zs[1] - zs[0]
-        } else {
-            1.0
-        };
-        for &y in &ys {
-            for &z in &zs {
-                let dz = if dim == 3 { z - nz.center[1] } else { 0.0 };
-                let r = (y - nz.center[0]).hypot(dz);
-                if r <= nz.radius {
-                    transverse.push((y, z, r));
-                }
-            }
-        }
-        let (mut dy, mut dz) = (dy, dz);
-        if dim == 3 && !transverse.is_empty() {
-            // a square lattice covers a disc only approximately (a few per cent at a radius
-            // of a few spacings): scale the pattern about the centre so that its N cells
-            // cover the disc's exact area (clipped by the walls), so the injected mass flux
-            // ρ ∫ v dA is exact for a flat profile
-            let (area, _) = disc_moments_in_box(
-                [nz.center[0], nz.center[1]],
-                nz.radius,
-                [s.domain.min[1], s.domain.min[2]],
-                [s.domain.max[1], s.domain.max[2]],
-            );
-            let sigma = (area / (transverse.len() as f64 * dy * dz)).sqrt();
-            for t in &mut transverse {
-                t.0 = (nz.center[0] + sigma * (t.0 - nz.center[0]))
-                    .clamp(s.domain.min[1], s.domain.max[1]);
-                t.1 = (nz.center[1] + sigma * (t.1 - nz.center[1]))
-                    .clamp(s.domain.min[2], s.domain.max[2]);
-                t.2 = (sigma * t.2).min(nz.radius);
-            }
-            dy *= sigma;
-            dz *= sigma;
-        }
-        // the profile's radius scale: point sampling gets the mean of r² over the
-        // cross-section wrong by a few per cent (and with it the mean of a parabolic
-        // profile, which is linear in r²); evaluate the profile at λr with λ² = (exact mean
-        // of r²) / (mean over the points), so the injected flux ρ ∫ v dA is exact
-        let exact_r2 = if dim == 3 {
-            let (a, m2) = disc_moments_in_box(
-                [nz.center[0], nz.center[1]],
-                nz.radius,
-                [s.domain.min[1], s.domain.min[2]],
-                [s.domain.max[1], s.domain.max[2]],
-            );
-            m2 / a
-        } else {
-            let (y0, y1) = (
-                (nz.center[0] - nz.radius).max(s.domain.min[1]),
-                (nz.center[0] + nz.radius).min(s.domain.max[1]),
-            );
-            ((y1 - nz.center[0]).powi(3) - (y0 - nz.center[0]).powi(3)) / (3.0 * (y1 - y0))
-        };
-        let point_r2 =
-            transverse.iter().map(|t| t.2 * t.2).sum::<f64>() / transverse.len().max(1) as f64;
-        let lambda = if point_r2 > 0.0 {
-            (exact_r2 / point_r2).sqrt()
-        } else {
-            1.0
-        };
-        for t in &mut transverse {
-            t.2 *= lambda;
-        }
         let reos = &loaded.materials[fk];
-        for k in 0..layers {
-            for &(y, z, r) in &transverse {
-                pos.push([x_lo - (k as f64 + 0.5) * spacing, y, z]);
+        for k in 0..lat.layers {
+            for &(y, z, r) in &lat.transverse {
+                pos.push([x_lo - (k as f64 + 0.5) * lat.d[0], y, z]);
                 vel.push([nz.speed(r), 0.0, 0.0]);
-                mass.push(nz.rho * spacing * dy * dz);
+                mass.push(nz.rho * lat.d[0] * lat.d[1] * lat.d[2]);
                 rho0.push(nz.rho);
                 u0.push(reos.u_from_p(nz.rho, nz.p));
                 fluid_of.push(fk as u64);
@@ -145,6 +63,153 @@ pub(super) fn buffers(s: &Scene, loaded: &LoadedScene, seeds: &mut Seeds) {
             }
         }
     }
+}
+
+/// One nozzle's buffer lattice: its points across the opening (y, z, and the radius at which
+/// the profile is evaluated), its spacings `d` (streamwise, then across; 1 for an axis the
+/// scene lacks) and its depth in layers.
+pub(super) struct Lattice {
+    /// Transverse points (y, z, profile radius).
+    pub transverse: Vec<(f64, f64, f64)>,
+    /// Spacings: streamwise, y, z.
+    pub d: [f64; 3],
+    /// Layers behind the wall.
+    pub layers: usize,
+}
+
+/// The buffer lattice of nozzle `nz`: `layers` layers behind the lower-x wall on the
+/// cross-section's lattice, scaled (3-D) so its cells cover the disc's exact area, with the
+/// profile's radius scaled so the injected flux ρ ∫ v dA is exact.
+pub(super) fn lattice(s: &Scene, nz: &crate::config::Nozzle) -> Lattice {
+    let dim = s.dim();
+    let (layers, spacing) = s.nozzle_layers(nz);
+    let mut transverse: Vec<(f64, f64, f64)> = Vec::new();
+    let axis_pts = |a: usize, c: f64| -> Vec<f64> {
+        let lo = (c - nz.radius).max(s.domain.min[a]);
+        let hi = (c + nz.radius).min(s.domain.max[a]);
+        let cnt = (((hi - lo) / spacing).round() as usize).max(1);
+        (0..cnt)
+            .map(|j| lo + (j as f64 + 0.5) * (hi - lo) / cnt as f64)
+            .collect()
+    };
+    let ys = axis_pts(1, nz.center[0]);
+    let zs = if dim == 3 {
+        axis_pts(2, nz.center[1])
+    } else {
+        vec![0.0]
+    };
+    let dy = if ys.len() > 1 { ys[1] - ys[0] } else { spacing };
+    let dz = if dim == 3 && zs.len() > 1 {
+        zs[1] - zs[0]
+    } else {
+        1.0
+    };
+    for &y in &ys {
+        for &z in &zs {
+            let dz = if dim == 3 { z - nz.center[1] } else { 0.0 };
+            let r = (y - nz.center[0]).hypot(dz);
+            if r <= nz.radius {
+                transverse.push((y, z, r));
+            }
+        }
+    }
+    let (mut dy, mut dz) = (dy, dz);
+    if dim == 3 && !transverse.is_empty() {
+        // a square lattice covers a disc only approximately (a few per cent at a radius
+        // of a few spacings): scale the pattern about the centre so that its N cells
+        // cover the disc's exact area (clipped by the walls), so the injected mass flux
+        // ρ ∫ v dA is exact for a flat profile
+        let (area, _) = disc_moments_in_box(
+            [nz.center[0], nz.center[1]],
+            nz.radius,
+            [s.domain.min[1], s.domain.min[2]],
+            [s.domain.max[1], s.domain.max[2]],
+        );
+        let sigma = (area / (transverse.len() as f64 * dy * dz)).sqrt();
+        for t in &mut transverse {
+            t.0 = (nz.center[0] + sigma * (t.0 - nz.center[0]))
+                .clamp(s.domain.min[1], s.domain.max[1]);
+            t.1 = (nz.center[1] + sigma * (t.1 - nz.center[1]))
+                .clamp(s.domain.min[2], s.domain.max[2]);
+            t.2 = (sigma * t.2).min(nz.radius);
+        }
+        dy *= sigma;
+        dz *= sigma;
+    }
+    // the profile's radius scale: point sampling gets the mean of r² over the
+    // cross-section wrong by a few per cent (and with it the mean of a parabolic
+    // profile, which is linear in r²); evaluate the profile at λr with λ² = (exact mean
+    // of r²) / (mean over the points), so the injected flux ρ ∫ v dA is exact
+    let exact_r2 = if dim == 3 {
+        let (a, m2) = disc_moments_in_box(
+            [nz.center[0], nz.center[1]],
+            nz.radius,
+            [s.domain.min[1], s.domain.min[2]],
+            [s.domain.max[1], s.domain.max[2]],
+        );
+        m2 / a
+    } else {
+        let (y0, y1) = (
+            (nz.center[0] - nz.radius).max(s.domain.min[1]),
+            (nz.center[0] + nz.radius).min(s.domain.max[1]),
+        );
+        ((y1 - nz.center[0]).powi(3) - (y0 - nz.center[0]).powi(3)) / (3.0 * (y1 - y0))
+    };
+    let point_r2 =
+        transverse.iter().map(|t| t.2 * t.2).sum::<f64>() / transverse.len().max(1) as f64;
+    let lambda = if point_r2 > 0.0 {
+        (exact_r2 / point_r2).sqrt()
+    } else {
+        1.0
+    };
+    for t in &mut transverse {
+        t.2 *= lambda;
+    }
+    Lattice {
+        transverse,
+        d: [spacing, dy, dz],
+        layers,
+    }
+}
+
+/// Σ_j W(|x_j|, H) over the infinite lattice of spacings `d` (the origin included): the
+/// summed number density of a lattice particle with a full neighbourhood, so that
+/// m = ρ / Σ W gives summed density ρ (the calibration of `Simulation::calibrate_masses`,
+/// here in closed lattice form because a buffer particle's own neighbourhood is cut by the
+/// buffer's back and, in 3-D, by its rim).
+pub(super) fn lattice_sum(kernel: &Kernel, h: f64, d: [f64; 3]) -> f64 {
+    let dim = kernel.dim;
+    let n = |a: usize| if a < dim { (h / d[a]).ceil() as i64 } else { 0 };
+    let (nx, ny, nz) = (n(0), n(1), n(2));
+    let mut sum = 0.0;
+    for i in -nx..=nx {
+        for j in -ny..=ny {
+            for k in -nz..=nz {
+                let r = ((i as f64 * d[0]).powi(2)
+                    + (j as f64 * d[1]).powi(2)
+                    + if dim == 3 {
+                        (k as f64 * d[2]).powi(2)
+                    } else {
+                        0.0
+                    })
+                .sqrt();
+                sum += kernel.eval(r, h).0;
+            }
+        }
+    }
+    sum
+}
+
+/// The nozzle whose opening holds the transverse position (y, z) (the first one otherwise).
+pub(super) fn nozzle_at(s: &Scene, y: f64, z: f64) -> usize {
+    let dim = s.dim();
+    s.nozzles
+        .iter()
+        .position(|nz| {
+            let dz = if dim == 3 { z - nz.center[1] } else { 0.0 };
+            (y - nz.center[0]).hypot(dz) <= nz.radius
+        })
+        .unwrap_or(0)
 }
 
 impl Simulation {
@@ -167,15 +232,7 @@ impl Simulation {
         // buffer depth (layers × spacing) of the nozzle each particle came through
         let dim = self.dim();
         let depth_of = |y: f64, z: f64| -> f64 {
-            let nz = self
-                .scene
-                .nozzles
-                .iter()
-                .find(|nz| {
-                    let dz = if dim == 3 { z - nz.center[1] } else { 0.0 };
-                    (y - nz.center[0]).hypot(dz) <= nz.radius
-                })
-                .unwrap_or(&self.scene.nozzles[0]);
+            let nz = &self.scene.nozzles[nozzle_at(&self.scene, y, z)];
             let (layers, spacing) = self.scene.nozzle_layers(nz);
             layers as f64 * spacing
         };

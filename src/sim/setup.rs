@@ -438,10 +438,11 @@ impl Simulation {
 
     /// Scale masses so the summed density matches `target` (per particle, store order):
     /// m ← m ρ_target/ρ_summed, three passes (exact in one for a uniform region, a fixed-point
-    /// iteration near interfaces).
+    /// iteration near interfaces). Nozzle buffer particles take m = ρ_nozzle / Σ_lattice W
+    /// (`nozzle::lattice_sum`): the summed density of a full neighbourhood on their lattice,
+    /// the same for every slot, because the buffer's back and rim lack neighbours and each
+    /// released particle's replacement carries its mass to the back of its streamline.
     pub fn calibrate_masses(&mut self, target: &[f64]) {
-        // nozzle buffer particles keep m = ρ·(cell volume): their outer layers have no
-        // neighbours behind them, and their mass sets the injected flux
         let frozen: Vec<bool> = if self.store.has(Field::Kind) {
             self.store
                 .col(Field::Kind)
@@ -452,6 +453,9 @@ impl Simulation {
         } else {
             vec![false; target.len()]
         };
+        if frozen.iter().any(|&f| f) {
+            self.calibrate_buffers();
+        }
         for _ in 0..3 {
             let rho = self.store.get(Field::Rho).to_vec();
             for (i, m) in self.store.get_mut(Field::M).iter_mut().enumerate() {
@@ -460,6 +464,51 @@ impl Simulation {
                 }
             }
             self.refresh_derived();
+        }
+    }
+
+    /// Buffer masses m = ρ_nozzle / Σ_lattice W(H) (see [`Self::calibrate_masses`]); with a
+    /// variable support H = η (m/ρ)^{1/d} depends on m, so the pair is iterated to a fixed
+    /// point (the sum changes by O(ΔH/H · lattice error) per step: a few iterations).
+    fn calibrate_buffers(&mut self) {
+        let lats: Vec<_> = self
+            .scene
+            .nozzles
+            .iter()
+            .map(|nz| super::nozzle::lattice(&self.scene, nz).d)
+            .collect();
+        let dim = self.dim();
+        let kernel = self.eval.phys.kernel;
+        let n = self.store.len();
+        for i in 0..n {
+            if self.store.col(Field::Kind).u64()[i] == Kind::Free.code() {
+                continue;
+            }
+            let y = self.store.get(Field::Y)[i];
+            let z = if dim == 3 {
+                self.store.get(Field::Z)[i]
+            } else {
+                0.0
+            };
+            let k = super::nozzle::nozzle_at(&self.scene, y, z);
+            let rho = self.scene.nozzles[k].rho;
+            let mut m = self.store.get(Field::M)[i];
+            for _ in 0..8 {
+                let h = self
+                    .eval
+                    .phys
+                    .h_const
+                    .unwrap_or_else(|| self.eval.phys.h_of(m, rho));
+                m = rho / super::nozzle::lattice_sum(&kernel, h, lats[k]);
+            }
+            self.store.get_mut(Field::M)[i] = m;
+            if self.store.has(Field::H) {
+                let h = self.eval.phys.h_of(m, rho);
+                self.store.get_mut(Field::H)[i] = h;
+            }
+            if self.store.has(Field::Vol) {
+                self.store.get_mut(Field::Vol)[i] = m / rho;
+            }
         }
     }
 }

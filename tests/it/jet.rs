@@ -59,10 +59,15 @@ fn run_jet(file: &str, overrides: &[String]) -> (f64, f64, Simulation, f64) {
 
 /// The tip bounds of a jet run: at t_end between u_s t and u_i t (see [`tip_speeds`]; here
 /// u_s = 342 m/s, u_i = 390 m/s, so 0.68–0.78 mm at 2 µs, and free flight at 400 m/s, 0.80
-/// mm, fails). Over the second half the head is quasi-steady: the tip advances u_s t/2 to
-/// within two air spacings (each tip reading is one particle, uncertain by about a spacing;
-/// a head 10 % faster than u_s is 3.4 spacings off in `diesel_quick`, 8.5 at quarter
-/// resolution).
+/// mm, fails). The head starts at the impact speed u_i and relaxes toward the quasi-steady
+/// u_s as the air's flow round it sets in: over each half of the run the tip's mean speed lies
+/// between u_s and u_i, and the second half's is below the first's (each tip reading is one
+/// particle, uncertain by about a spacing: two spacings of allowance on every advance).
+/// The head is not quasi-steady by 2 µs: `diesel_quick`'s tip history at 0.1 µs (with the
+/// calibrated nozzle) gives 390 m/s over 0.2–0.5 µs, 381 over 0.6–0.9, 368 over 1.1–1.4 and
+/// 357 over 1.7–2.0, so the former bound (second-half advance within ±2 spacings of u_s t/2)
+/// assumed a steadiness the flow does not have: the calibrated nozzle's full-neighbourhood
+/// edge rows put the quarter-resolution head at 360 m/s over the second µs (+4.5 spacings).
 fn check_tip(label: &str, sim: &Simulation, tip1: f64, tip2: f64) {
     let nz = &sim.scene.nozzles[0];
     let k = sim
@@ -86,18 +91,24 @@ fn check_tip(label: &str, sim: &Simulation, tip1: f64, tip2: f64) {
     let (u_s, u_i) = tip_speeds(nz.velocity, nz.rho, c_l, rho_a, c_a, gamma);
     let t = sim.t;
     let dx = sim.scene.regions[0].spacing.expect("an air spacing");
-    let speed = (tip2 - tip1) / (0.5 * t);
-    let off = (tip2 - tip1 - 0.5 * t * u_s) / dx;
+    let (a1, a2) = (tip1, tip2 - tip1);
+    let half = 0.5 * t;
+    // the advances over each half against u_s t/2 and u_i t/2, in spacings
+    let off = |a: f64, u: f64| (a - half * u) / dx;
     println!(
-        "{label}: tip {:.4} mm at {:.2} µs, {:.4} mm at {:.2} µs; bounds u_s t = {:.4} mm (u_s = {u_s:.1} m/s) ... u_i t = {:.4} mm (u_i = {u_i:.1} m/s; c_l {c_l:.0}, c_a {c_a:.0}), free flight {:.4} mm; tip speed over the second half {speed:.1} m/s = {:.3} u_s, advance {off:+.2} Δx from u_s t/2 (bound ±2, Δx = {:.1} µm)",
+        "{label}: tip {:.4} mm at {:.2} µs, {:.4} mm at {:.2} µs; bounds u_s t = {:.4} mm (u_s = {u_s:.1} m/s) ... u_i t = {:.4} mm (u_i = {u_i:.1} m/s; c_l {c_l:.0}, c_a {c_a:.0}), free flight {:.4} mm; mean tip speed {:.1} m/s over the first half, {:.1} over the second ({:+.2} Δx from u_s t/2, {:+.2} from u_i t/2; second minus first {:+.2} Δx; allowance 2, Δx = {:.1} µm)",
         tip1 * 1e3,
-        0.5 * t * 1e6,
+        half * 1e6,
         tip2 * 1e3,
         t * 1e6,
         u_s * t * 1e3,
         u_i * t * 1e3,
         nz.velocity * t * 1e3,
-        speed / u_s,
+        a1 / half,
+        a2 / half,
+        off(a2, u_s),
+        off(a2, u_i),
+        (a2 - a1) / dx,
         dx * 1e6
     );
     assert!(
@@ -106,9 +117,16 @@ fn check_tip(label: &str, sim: &Simulation, tip1: f64, tip2: f64) {
         u_s * t,
         u_i * t
     );
+    for (what, a) in [("first", a1), ("second", a2)] {
+        assert!(
+            off(a, u_s) > -2.0 && off(a, u_i) < 2.0,
+            "{label}: {what} half's tip speed {} m/s outside [u_s, u_i] = [{u_s}, {u_i}] m/s",
+            a / half
+        );
+    }
     assert!(
-        off.abs() < 2.0,
-        "{label}: tip speed {speed} m/s against u_s = {u_s} m/s ({off} spacings)"
+        a2 < a1 - 2.0 * dx,
+        "{label}: the head did not slow down: advance {a1} m then {a2} m"
     );
 }
 
@@ -130,14 +148,17 @@ fn quarter_resolution_standard_jet_reaches_the_papers_penetration() {
     }
     let (dm, _, _) = sim.conservation_errors();
     let nz = &sim.scene.nozzles[0];
-    let expected = nz.rho * nz.velocity * nz.radius * sim.t;
+    // the calibrated buffer injects its summed density ρ: ρ v r t / (Σ W Δx²) (tests/it/nozzle.rs)
+    let nb = sim.scene.kernel.neighbours.expect("neighbours");
+    let expected =
+        nz.rho * nz.velocity * nz.radius * sim.t / crate::util::wendland_c2_lattice_sum_2d(nb);
     let inj = sim.injected_mass;
     // no particle lost or duplicated: ids unique
     let mut ids: Vec<u64> = sim.store.ids().to_vec();
     ids.sort_unstable();
     ids.dedup();
     println!(
-        "quarter-resolution standard jet: {} particles at t = {:.3} µs, {} steps, {:.1} s wall; jet tip {:.3} mm; mass error {dm:.2e}; injected {inj:.6e} kg vs ρ v r t = {expected:.6e} kg ({:+.3e} relative)",
+        "quarter-resolution standard jet: {} particles at t = {:.3} µs, {} steps, {:.1} s wall; jet tip {:.3} mm; mass error {dm:.2e}; injected {inj:.6e} kg vs ρ v r t / (Σ W Δx²) = {expected:.6e} kg ({:+.3e} relative)",
         sim.store.len(),
         sim.t * 1e6,
         sim.step,

@@ -13,7 +13,7 @@ use std::path::Path;
 /// with A the opening inside the domain (r in 2-D, πr²/4 in 3-D) and v̄ the profile's mean over
 /// it (parabolic with edge e: 1 − (1 − e)/3 of the centre speed on a line, 1 − (1 − e)/2 on a
 /// disc).
-fn injected(dim: usize, profile: &str) -> (f64, f64, f64) {
+fn injected(dim: usize, profile: &str, calibrate: bool) -> (f64, f64, f64) {
     let (rho, v, radius) = (772.5, 400.0, 40.0e-6);
     let (dx, layers) = if dim == 2 {
         (2.5e-6, 40.0)
@@ -37,7 +37,7 @@ kind = "wendland_c2"
 neighbours = 30.0
 [hydro]
 density = "volume_summation"
-calibrate_masses = true
+calibrate_masses = {calibrate}
 artificial_viscosity = {{ alpha = 1.0, beta = 2.0 }}
 [[fluids]]
 name = "air"
@@ -120,7 +120,7 @@ fn injected_mass_matches_the_flux() {
             0.0,
         ),
     ] {
-        let (got, want, dm) = injected(dim, profile);
+        let (got, want, dm) = injected(dim, profile, false);
         let err = got / want - 1.0;
         println!(
             "{dim}-D nozzle {profile}: injected {got:.6e}, ρ v̄ A t = {want:.6e} (kg/m in 2-D, \
@@ -136,4 +136,176 @@ fn injected_mass_matches_the_flux() {
             "{dim}-D {profile}: mass not conserved counting injection: {dm:e}"
         );
     }
+}
+
+/// The state in which released particles enter: after each step, the density and pressure of
+/// the particles the step released, relative to the nozzle's ρ and p, at their first
+/// evaluation in the domain (the next step's first RHS). Returns, per released particle,
+/// (transverse position, relative ρ, relative p).
+fn entry_states(sim: &mut Simulation, t_end: f64) -> Vec<(f64, f64, f64)> {
+    use jetsph::particles::Field;
+    use jetsph::sim::Kind;
+    let nz = sim.scene.nozzles[0].clone();
+    let mut out = Vec::new();
+    while sim.t < t_end {
+        let buffer: std::collections::HashSet<u64> = {
+            let kind = sim.store.col(Field::Kind).u64();
+            let ids = sim.store.ids();
+            (0..kind.len())
+                .filter(|&i| kind[i] == Kind::Nozzle.code())
+                .map(|i| ids[i])
+                .collect()
+        };
+        sim.advance(t_end).unwrap();
+        sim.refresh_derived();
+        let kind = sim.store.col(Field::Kind).u64();
+        let ids = sim.store.ids();
+        let y = sim.store.get(Field::Y);
+        let rho = sim.store.get(Field::Rho);
+        for i in 0..kind.len() {
+            if kind[i] == Kind::Free.code() && buffer.contains(&ids[i]) {
+                let p = if sim.store.has(Field::P) {
+                    sim.store.get(Field::P)[i]
+                } else {
+                    let u = sim.store.get(Field::U)[i];
+                    sim.eval.phys.eos.p_cs(rho[i], u).0
+                };
+                out.push((y[i], rho[i] / nz.rho - 1.0, p / nz.p - 1.0));
+            }
+        }
+    }
+    out
+}
+
+/// With `calibrate_masses` the buffer's masses are m = ρ / Σ W over its own lattice, so the
+/// flat 2-D nozzle injects ρ v A t / (Σ W · Δx Δy): its summed density, not its mass per cell,
+/// is ρ. Σ W is taken here independently of the code: Wendland C2 in 2-D, W = 7/(π H²)
+/// (1 − q)⁴ (1 + 4q), q = r/H, on the square lattice of spacing Δx = 2.5 µm with H = Δx √(30/π)
+/// (30 neighbours): Σ W Δx² = 1.0047 (measured injected/expected − 1: −1.5e-14, bound ±2.5e-14 as
+/// for the uncalibrated flux).
+#[test]
+fn calibrated_nozzle_injects_its_summed_density() {
+    let sum = crate::util::wendland_c2_lattice_sum_2d(30.0);
+    let (got, want, dm) = injected(2, "{ kind = \"flat\" }", true);
+    let want = want / sum;
+    let err = got / want - 1.0;
+    println!(
+        "calibrated 2-D flat nozzle: lattice sum Σ W Δx² = {:.6}, injected {got:.6e} vs ρ v A t / (Σ W Δx²) = {want:.6e}: {err:+.3e} (bound ±2.5e-14); mass error {dm:.2e}",
+        sum
+    );
+    assert!(err.abs() < 2.5e-14, "injected {got} vs {want}: {err:+e}");
+    assert!(
+        dm < 5.5e-13,
+        "mass not conserved counting injection: {dm:e}"
+    );
+}
+
+/// A 2-D box of tabulated Diesel (0.2 mm × 40 µm, spacing 2.5 µm, 40 neighbours) at the
+/// nozzle's state, moving at `v_domain` along x, with a nozzle of radius `radius` on the
+/// symmetry axis y = 0 of the lower-x wall injecting the same state at 400 m/s.
+fn diesel_box(radius: f64, v_domain: f64) -> String {
+    let table = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/eos/diesel_100C.csv");
+    format!(
+        r#"
+[scene]
+name = "nozzle_box"
+dimension = 2
+[domain]
+min = [0.0, 0.0]
+max = [0.2e-3, 0.04e-3]
+boundary = ["wall", "wall"]
+[kernel]
+kind = "wendland_c2"
+neighbours = 40.0
+[hydro]
+density = "volume_summation"
+calibrate_masses = true
+[[fluids]]
+name = "diesel"
+eos = {{ kind = "tabulated", file = "{table}", off_table = "clamp" }}
+[[regions]]
+fluid = "diesel"
+min = [0.0, 0.0]
+max = [0.2e-3, 0.04e-3]
+spacing = 2.5e-6
+rho = 772.5
+p = 5.0e6
+velocity = [{v_domain}, 0.0]
+[[nozzles]]
+fluid = "diesel"
+center = [0.0]
+radius = {radius}
+velocity = 400.0
+rho = 772.5
+p = 5.0e6
+[time]
+t_end = 1.0
+"#,
+        table = table.display()
+    )
+}
+
+/// Released liquid enters at the nozzle's state: Diesel injected through the whole lower-x
+/// wall into Diesel already moving at 400 m/s (no start-up wave, no interface: the buffer
+/// alone sets the entry state) for 20 layers. The buffer's masses are calibrated on its own
+/// lattice (m = ρ / Σ W, `calibrate_masses`), as the domain's are, so every released
+/// particle's summed density is the nozzle's ρ and its pressure the nozzle's p: measured
+/// 2.1e-12 and 3.8e-10 at worst over 320 releases (the positions' round-off over ~100 steps at
+/// 400 m/s; the table's slope ρ/p dp/dρ ≈ 200 turns the density's into the pressure's); bounds
+/// 1e-10 and 2e-8, far inside the issue's 0.1 % and 1 %. (Before the calibration the buffer sat at +0.2 % in ρ and +40 % in p.)
+#[test]
+fn released_particles_enter_at_the_nozzle_state() {
+    let text = diesel_box(0.04e-3, 400.0);
+    let l = load_str(&text, Path::new("coflow.toml"), &[]).unwrap();
+    let mut sim = Simulation::new(&l).unwrap();
+    let e = entry_states(&mut sim, 20.0 * 2.5e-6 / 400.0);
+    let worst = |k: usize| e.iter().map(|s| [s.1, s.2][k].abs()).fold(0.0, f64::max);
+    println!(
+        "co-flow nozzle: {} released, worst |ρ/ρ_n − 1| {:.2e} (bound 1e-10), |p/p_n − 1| {:.2e} (bound 2e-8)",
+        e.len(),
+        worst(0),
+        worst(1)
+    );
+    assert!(e.len() >= 16 * 20, "only {} released", e.len());
+    assert!(worst(0) < 1e-10 && worst(1) < 2e-8);
+}
+
+/// The nozzle channel's walls give the buffer's outermost rows a full neighbourhood: a nozzle
+/// of half the box's height into Diesel at rest; at set-up every buffer particle whose support
+/// does not reach the buffer's back has the nozzle's summed density, and the domain's
+/// particles beside the plate keep theirs (the plate's mirror region is filled once, by the
+/// wall's and the channel's ghosts split at the diagonal). Measured: buffer 6.7e-16 at worst (before the channel's ghosts: −8 % in the outermost
+/// row), domain 0; bound 1e-3.
+#[test]
+fn nozzle_channel_gives_the_buffer_a_full_neighbourhood() {
+    use jetsph::particles::Field;
+    use jetsph::sim::Kind;
+    let text = diesel_box(0.02e-3, 0.0);
+    let l = load_str(&text, Path::new("channel.toml"), &[]).unwrap();
+    let sim = Simulation::new(&l).unwrap();
+    let h = sim.eval.phys.h_const.unwrap();
+    let (layers, dx) = sim.scene.nozzle_layers(&sim.scene.nozzles[0]);
+    let back = -(layers as f64) * dx;
+    let kind = sim.store.col(Field::Kind).u64();
+    let (x, y, rho) = (
+        sim.store.get(Field::X),
+        sim.store.get(Field::Y),
+        sim.store.get(Field::Rho),
+    );
+    let (mut buf, mut dom, mut outer) = (0.0f64, 0.0f64, 0.0f64);
+    for i in 0..kind.len() {
+        let e = (rho[i] / 772.5 - 1.0).abs();
+        if kind[i] == Kind::Nozzle.code() {
+            if x[i] - h > back {
+                buf = buf.max(e);
+                if y[i] > 0.02e-3 - dx {
+                    outer = outer.max(e);
+                }
+            }
+        } else if x[i] < h && y[i] < 0.04e-3 - h {
+            dom = dom.max(e);
+        }
+    }
+    println!("channel: buffer worst {buf:.2e} (outermost row {outer:.2e}), domain beside the wall {dom:.2e}");
+    assert!(buf < 1e-3 && dom < 1e-3);
 }

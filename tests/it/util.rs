@@ -53,3 +53,21 @@ pub fn jitter_keeping_densities(sim: &mut jetsph::sim::Simulation, amp: f64) {
     sim.refresh_derived();
     sim.calibrate_masses(&target);
 }
+
+/// Σ W Δx² of the 2-D Wendland C2 kernel, W = 7/(π H²) (1 − q)⁴ (1 + 4q), q = r/H, over the
+/// square lattice of spacing Δx with H = Δx √(N/π) (N neighbours): the factor by which a
+/// lattice's summed density exceeds its mass per cell, computed here independently of the code.
+pub fn wendland_c2_lattice_sum_2d(neighbours: f64) -> f64 {
+    let eta = (neighbours / std::f64::consts::PI).sqrt();
+    let n = eta.ceil() as i64;
+    let mut sum = 0.0;
+    for i in -n..=n {
+        for j in -n..=n {
+            let q = ((i * i + j * j) as f64).sqrt() / eta;
+            if q < 1.0 {
+                sum += 7.0 / (std::f64::consts::PI * eta * eta) * (1.0 - q).powi(4) * (1.0 + 4.0 * q);
+            }
+        }
+    }
+    sum
+}
