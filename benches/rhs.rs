@@ -1,13 +1,27 @@
-//! One full right-hand side on the 2-D periodic box (`configs/box_2d.toml`, ~80 neighbours),
-//! inviscid single fluid: the naive-loop baseline (`physics::reference::naive_cell_rhs`), the
-//! scalar lane and each SIMD lane on one thread, then the SIMD lanes on all threads, all in the
-//! same run. Throughput = ordered pairs inside the support per RHS, so criterion's "elem/s" is
-//! pair interactions per second.
+//! One full right-hand side per iteration on four scenes, every lane, one thread first and then
+//! two threads, all in the same run. Throughput = ordered pairs inside the support per RHS, so
+//! criterion's "elem/s" is pair interactions per second. `tools/bench_track` runs this bench,
+//! saves a baseline per commit and keeps the figures in a CSV.
 //!
-//! `JETSPH_BENCH_N` sets particles per axis: 316 (default, 99,856 particles) or 1000 (10^6).
-//! `JETSPH_BENCH_CASE=viscous2` runs the two-fluid viscous box instead
-//! (`configs/box_2d_viscous2.toml`: multi-phase summation, EOS, velocity gradient, force with
-//! viscous stress, as in the paper's Fig. 5 jet); it has no naive-loop baseline.
+//! Cases (criterion group `rhs_<case>`, benchmark `<lane>_<T>thread(s)/<particles>`):
+//! * `box2d`: the 2-D periodic box (`configs/box_2d.toml`, ~80 neighbours), inviscid single
+//!   fluid, with the naive-loop baseline (`physics::reference::naive_cell_rhs`) beside the sweep;
+//! * `diesel2`: a 2-D periodic box of tabulated Diesel (lower half) and air (upper half) at the
+//!   Table 1 states with Ott's fraction-weighted multi-phase summation, inviscid, as the jet
+//!   scenes (`configs/interface_static.toml` widened by `--set` overrides, ~80 neighbours, a
+//!   Taylor–Green velocity field);
+//! * `viscous2`: the two-fluid viscous box (`configs/box_2d_viscous2.toml`: multi-phase
+//!   summation, EOS, velocity gradient, force with viscous stress, as the paper's Fig. 5 jet);
+//! * `box3d`: the 3-D periodic box (`configs/box_3d.toml`, ~100 neighbours).
+//!
+//! Lanes: `scalar`, `f64x4`, `f64x8` on one thread; `f64x4`, `f64x8` on `JETSPH_BENCH_THREADS`
+//! threads (default 2).
+//!
+//! Selection: `JETSPH_BENCH_CASE=box2d,viscous2` (comma list; default all four) skips the other
+//! cases' set-up; criterion's own filter also works (`cargo bench --bench rhs -- rhs_box3d`).
+//! Sizes: `JETSPH_BENCH_N` particles per axis of the 2-D boxes, 316 (default, 99,856 particles)
+//! or 1000 (10^6); `JETSPH_BENCH_N3` per axis of the 3-D box, 40 (default, 64,000) or 64
+//! (262,144, the full size).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use jetsph::config::load;
@@ -17,53 +31,71 @@ use jetsph::sim::Simulation;
 use jetsph::sweep::{LaneKind, RhsOutput};
 use std::path::Path;
 
-fn setup(n_axis: usize, viscous2: bool) -> Simulation {
+/// The cases in the order they run.
+const CASES: [&str; 4] = ["box2d", "diesel2", "viscous2", "box3d"];
+
+/// An environment variable parsed as a number, or `default`.
+fn env_usize(name: &str, default: usize) -> usize {
+    std::env::var(name)
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
+}
+
+/// The scene of `case` at `n2` particles per axis (2-D) or `n3` (3-D).
+fn setup(case: &str, n2: usize, n3: usize) -> Simulation {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let l = if viscous2 {
-        let half = n_axis / 2;
-        load(
-            &root.join("configs/box_2d_viscous2.toml"),
-            &[
-                format!("regions.0.particles=[{n_axis},{half}]"),
-                format!("regions.1.particles=[{n_axis},{half}]"),
+    let half = n2 / 2;
+    let (file, sets): (&str, Vec<String>) = match case {
+        "box2d" => (
+            "configs/box_2d.toml",
+            vec![format!("regions.0.particles=[{n2},{n2}]")],
+        ),
+        "diesel2" => {
+            // interface_static's Diesel (region 0, below y = 0) and air (region 1) at 50 bar,
+            // made a periodic 1 mm x 1 mm box with n2 x n2 particles, 80 neighbours (the paper's
+            // Table 1 run) and a Taylor–Green velocity field of 10 m/s
+            let s = 1.0e-3 / n2 as f64;
+            let tg = "{kind=\"taylor_green\",amplitude=10.0}";
+            let mut v = vec![
+                "domain.min=[0.0,-0.5e-3]".to_string(),
+                "domain.max=[1.0e-3,0.5e-3]".to_string(),
+                "domain.boundary=[\"periodic\",\"periodic\"]".to_string(),
+                "kernel.neighbours=80.0".to_string(),
+                "regions.0.min=[0.0,-0.5e-3]".to_string(),
+                "regions.0.max=[1.0e-3,0.0]".to_string(),
+                "regions.1.min=[0.0,0.0]".to_string(),
+                "regions.1.max=[1.0e-3,0.5e-3]".to_string(),
+            ];
+            for r in 0..2 {
+                v.push(format!("regions.{r}.spacing={s:e}"));
+                v.push(format!("regions.{r}.perturbation={tg}"));
+            }
+            ("configs/interface_static.toml", v)
+        }
+        "viscous2" => (
+            "configs/box_2d_viscous2.toml",
+            vec![
+                format!("regions.0.particles=[{n2},{half}]"),
+                format!("regions.1.particles=[{n2},{half}]"),
             ],
-        )
-        .expect("box_2d_viscous2 scene")
-    } else {
-        load(
-            &root.join("configs/box_2d.toml"),
-            &[format!("regions.0.particles=[{n_axis},{n_axis}]")],
-        )
-        .expect("box_2d scene")
+        ),
+        "box3d" => (
+            "configs/box_3d.toml",
+            vec![format!("regions.0.particles=[{n3},{n3},{n3}]")],
+        ),
+        _ => panic!("unknown JETSPH_BENCH_CASE `{case}` (one of {CASES:?})"),
     };
+    let l = load(&root.join(file), &sets).unwrap_or_else(|e| panic!("{case} scene: {e}"));
     Simulation::new(&l).expect("set-up")
 }
 
-fn rhs(c: &mut Criterion) {
-    let n_axis: usize = std::env::var("JETSPH_BENCH_N")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(316);
-    let viscous2 = std::env::var("JETSPH_BENCH_CASE").is_ok_and(|c| c == "viscous2");
-    let mut sim = setup(n_axis, viscous2);
-    let mut out = RhsOutput::default();
-    sim.rhs(None, &mut out);
-    let pairs = sim.eval.stats.last_pairs as u64;
+/// The naive-loop baseline of the inviscid box: plain scalar cell-list passes on a full frame.
+fn bench_naive(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    sim: &Simulation,
+) {
     let n = sim.store.len();
-    let case = if viscous2 { "box2d_viscous2" } else { "box2d" };
-    println!(
-        "{case}: {n} particles, {pairs} ordered pairs per RHS ({:.1} per particle), passes {:?}",
-        pairs as f64 / n as f64,
-        sim.eval.phys.passes()
-    );
-    let mut g = c.benchmark_group(format!("rhs_{case}_{n}"));
-    g.throughput(Throughput::Elements(pairs));
-    g.sample_size(10);
-    let one = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
-    // the naive loop: plain scalar cell-list passes on a full frame
     let dim = sim.dim();
     let st = &sim.store;
     let empty: &[f64] = &[];
@@ -85,38 +117,73 @@ fn rhs(c: &mut Criterion) {
         None,
         &sim.eval.ghosts,
     );
-    if !viscous2 {
-        g.bench_function(BenchmarkId::new("naive_loop_1thread", n), |b| {
-            b.iter(|| {
-                let mut f = frame.clone();
-                reference::naive_cell_rhs(&sim.eval.phys, &sim.eval.geo, &mut f)
-            })
-        });
+    g.bench_function(BenchmarkId::new("naive_loop_1thread", n), |b| {
+        b.iter(|| {
+            let mut f = frame.clone();
+            reference::naive_cell_rhs(&sim.eval.phys, &sim.eval.geo, &mut f)
+        })
+    });
+}
+
+fn rhs(c: &mut Criterion) {
+    let n2 = env_usize("JETSPH_BENCH_N", 316);
+    let n3 = env_usize("JETSPH_BENCH_N3", 40);
+    let threads = env_usize("JETSPH_BENCH_THREADS", 2);
+    let chosen: Vec<String> = match std::env::var("JETSPH_BENCH_CASE") {
+        Ok(s) if !s.trim().is_empty() => s.split(',').map(|c| c.trim().to_string()).collect(),
+        _ => CASES.iter().map(|c| c.to_string()).collect(),
+    };
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let many = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    for case in &chosen {
+        let mut sim = setup(case, n2, n3);
+        let mut out = RhsOutput::default();
+        sim.rhs(None, &mut out);
+        let pairs = sim.eval.stats.last_pairs as u64;
+        let n = sim.store.len();
+        println!(
+            "{case}: {n} particles, {pairs} ordered pairs per RHS ({:.1} per particle), passes {:?}",
+            pairs as f64 / n as f64,
+            sim.eval.phys.passes()
+        );
+        let mut g = c.benchmark_group(format!("rhs_{case}"));
+        g.throughput(Throughput::Elements(pairs));
+        g.sample_size(10);
+        if case == "box2d" {
+            bench_naive(&mut g, &sim);
+        }
+        for (name, lane) in [
+            ("scalar", LaneKind::Scalar),
+            ("f64x4", LaneKind::F64x4),
+            ("f64x8", LaneKind::F64x8),
+        ] {
+            sim.eval.lane = lane;
+            g.bench_function(BenchmarkId::new(format!("{name}_1thread"), n), |b| {
+                b.iter(|| one.install(|| sim.rhs(None, &mut out)))
+            });
+        }
+        for (name, lane) in [("f64x4", LaneKind::F64x4), ("f64x8", LaneKind::F64x8)] {
+            sim.eval.lane = lane;
+            g.bench_function(
+                BenchmarkId::new(format!("{name}_{threads}threads"), n),
+                |b| b.iter(|| many.install(|| sim.rhs(None, &mut out))),
+            );
+        }
+        g.finish();
     }
-    for (name, lane) in [
-        ("scalar_1thread", LaneKind::Scalar),
-        ("f64x4_1thread", LaneKind::F64x4),
-        ("f64x8_1thread", LaneKind::F64x8),
-    ] {
-        sim.eval.lane = lane;
-        g.bench_function(BenchmarkId::new(name, n), |b| {
-            b.iter(|| one.install(|| sim.rhs(None, &mut out)))
-        });
-    }
-    let all = rayon::ThreadPoolBuilder::new().build().unwrap();
-    let t = all.current_num_threads();
-    for (name, lane) in [("f64x4", LaneKind::F64x4), ("f64x8", LaneKind::F64x8)] {
-        sim.eval.lane = lane;
-        g.bench_function(BenchmarkId::new(format!("{name}_{t}threads"), n), |b| {
-            b.iter(|| all.install(|| sim.rhs(None, &mut out)))
-        });
-    }
-    g.finish();
 }
 
 criterion_group! {
     name = benches;
-    config = Criterion::default().measurement_time(std::time::Duration::from_secs(5));
+    config = Criterion::default()
+        .warm_up_time(std::time::Duration::from_secs(1))
+        .measurement_time(std::time::Duration::from_secs(5));
     targets = rhs
 }
 criterion_main!(benches);
