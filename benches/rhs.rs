@@ -15,7 +15,7 @@
 //! * `box3d`: the 3-D periodic box (`configs/box_3d.toml`, ~100 neighbours).
 //!
 //! Lanes: `scalar`, `f64x4`, `f64x8` on one thread; `f64x4`, `f64x8` on `JETSPH_BENCH_THREADS`
-//! threads (default 2).
+//! threads (default 2; none when it is 1).
 //!
 //! Selection: `JETSPH_BENCH_CASE=box2d,viscous2` (comma list; default all four) skips the other
 //! cases' set-up; criterion's own filter also works (`cargo bench --bench rhs -- rhs_box3d`).
@@ -168,7 +168,13 @@ fn rhs(c: &mut Criterion) {
                 b.iter(|| one.install(|| sim.rhs(None, &mut out)))
             });
         }
-        for (name, lane) in [("f64x4", LaneKind::F64x4), ("f64x8", LaneKind::F64x8)] {
+        // the SIMD lanes on `threads` threads (none when that is one: the names would clash)
+        let many_lanes: &[(&str, LaneKind)] = if threads > 1 {
+            &[("f64x4", LaneKind::F64x4), ("f64x8", LaneKind::F64x8)]
+        } else {
+            &[]
+        };
+        for &(name, lane) in many_lanes {
             sim.eval.lane = lane;
             g.bench_function(
                 BenchmarkId::new(format!("{name}_{threads}threads"), n),
