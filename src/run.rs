@@ -197,8 +197,9 @@ pub struct LiquidState {
     pub lookups_t_above: Option<u64>,
     /// The fluid's particles in the final state (nozzle buffers included, as in `final.csv`).
     pub particles: usize,
-    /// Share of them whose pressure is at or below the table's lowest pressure `p_table_min`
-    /// (within 1e-12 relative), final state.
+    /// Share of them whose pressure is at or below the floor (within 1e-12 relative): the
+    /// named `p_cavitation` where the fluid has one, else the table's lowest pressure
+    /// `p_table_min`; final state.
     pub share_below: f64,
     /// Share at or above the table's highest pressure `p_table_max`, final state.
     pub share_above: f64,
@@ -206,6 +207,8 @@ pub struct LiquidState {
     pub p_table_min: f64,
     /// Pressure at the table's last density node [Pa].
     pub p_table_max: f64,
+    /// The fluid's named cavitation pressure [Pa] (`null` without one).
+    pub p_cavitation: Option<f64>,
     /// Smallest, median and largest pressure of the fluid's particles, final state [Pa].
     pub p_min: f64,
     /// See `p_min`.
@@ -613,6 +616,7 @@ fn run_inner(
                 share_above: f.share_above(),
                 p_table_min: lo,
                 p_table_max: hi,
+                p_cavitation: fluids[f.fluid].cavitation_pressure(),
                 p_min: f.p_min,
                 p_median: f.p_median,
                 p_max: f.p_max,

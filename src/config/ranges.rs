@@ -104,20 +104,8 @@ fn neighbours_of(eta: f64, dim: usize) -> f64 {
 /// Σ_j W(|x_j|, H) Δx^d over a cubic lattice of unit spacing with H = η: the kernel sum a
 /// particle of a uniform lattice sees (1 for a consistent kernel).
 fn lattice_sum(kernel: &Kernel, eta: f64, dim: usize) -> f64 {
-    let m = eta.ceil() as i64;
-    let span = |d: usize| if dim > d { m } else { 0 };
-    let mut sum = 0.0;
-    for i in -span(0)..=span(0) {
-        for j in -span(1)..=span(1) {
-            for k in -span(2)..=span(2) {
-                let r = ((i * i + j * j + k * k) as f64).sqrt();
-                if r < eta {
-                    sum += kernel.eval(r, eta).0;
-                }
-            }
-        }
-    }
-    sum
+    debug_assert_eq!(kernel.dim, dim);
+    kernel.lattice_sum(eta, [1.0; 3])
 }
 
 /// Check every range; the warnings when all values are valid, the first refusal otherwise.
@@ -372,10 +360,44 @@ fn tables(
     item: &Item,
 ) -> Result<(), Refusal> {
     for (k, (f, m)) in s.fluids.iter().zip(materials).enumerate() {
-        let (Eos::Tabulated { off_table, .. }, Material::Tabulated { table, t }) = (&f.eos, m)
+        let (
+            Eos::Tabulated {
+                off_table,
+                cavitation_pressure,
+                ..
+            },
+            Material::Tabulated { table, t },
+        ) = (&f.eos, m)
         else {
             continue;
         };
+        if let Some(p_cav) = *cavitation_pressure {
+            let key = format!("fluids[{k}].eos.cavitation_pressure");
+            if *off_table != OffTableChoice::Extrapolate {
+                return Err(item(
+                    &key,
+                    p_cav,
+                    "off_table = \"extrapolate\"".into(),
+                    "a cavitation pressure floors the Tait extrapolation below the table, so it \
+                     needs off_table = \"extrapolate\" (with \"clamp\" the pressure never goes \
+                     below the table's edge)"
+                        .into(),
+                ));
+            }
+            let (p_lo, _) = table.edge_pressures(*t);
+            if !(p_cav.is_finite() && p_cav < p_lo) {
+                return Err(item(
+                    &key,
+                    p_cav,
+                    format!("below {p_lo} Pa"),
+                    format!(
+                        "the cavitation pressure must lie below the pressure of fluid `{}`'s \
+                         table at its low-density edge (there the table itself holds)",
+                        f.name
+                    ),
+                ));
+            }
+        }
         let mut off = |key: String, v: f64, (lo, hi): (f64, f64), what: &str| {
             let w = item(
                 &key,

@@ -70,6 +70,11 @@ pub enum Eos {
         /// Temperature [K] for (ρ, T) tables (ignored by ρ-only tables).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         temperature: Option<f64>,
+        /// A named cavitation pressure [Pa] (with `off_table = "extrapolate"` only): the
+        /// stretched liquid's Tait pressure is floored there (see
+        /// [`tabulated::Table::with_cavitation`]).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        cavitation_pressure: Option<f64>,
     },
 }
 
@@ -132,6 +137,7 @@ impl Material {
                 file,
                 off_table,
                 temperature,
+                cavitation_pressure,
             } => {
                 let path = if file.is_absolute() {
                     file.clone()
@@ -143,7 +149,10 @@ impl Material {
                     OffTableChoice::Clamp => tabulated::OffTable::Clamp,
                     OffTableChoice::Extrapolate => tabulated::OffTable::Extrapolate,
                 };
-                let table = tabulated::Table::load(&path, off).map_err(|e| e.to_string())?;
+                let mut table = tabulated::Table::load(&path, off).map_err(|e| e.to_string())?;
+                if let Some(p_cav) = cavitation_pressure {
+                    table = table.with_cavitation(*p_cav);
+                }
                 if table.is_2d() && temperature.is_none() {
                     return Err(format!(
                         "{}: a (rho, T) table needs `temperature`",
@@ -209,6 +218,14 @@ impl Material {
         }
     }
 
+    /// The named cavitation pressure of a table [Pa], if any.
+    pub fn cavitation_pressure(&self) -> Option<f64> {
+        match self {
+            Material::Tabulated { table, .. } => table.cavitation(),
+            _ => None,
+        }
+    }
+
     /// Lookups clamped to a table edge so far (0 for analytic materials).
     pub fn clamped(&self) -> u64 {
         match self {
@@ -263,6 +280,7 @@ mod tests {
             file: "configs/eos/diesel_100C.csv".into(),
             off_table: OffTableChoice::Error,
             temperature: None,
+            cavitation_pressure: None,
         };
         let m = Material::from_eos(&eos, Path::new(env!("CARGO_MANIFEST_DIR"))).unwrap();
         let (p, cs) = m.p_cs(772.5, 0.0);

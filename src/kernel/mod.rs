@@ -69,6 +69,35 @@ impl Kernel {
         self.eval_lane::<f64>(r, inv_h)
     }
 
+    /// Σ_j W(|x_j|, H) over the infinite lattice of spacings `d` (per axis; the origin
+    /// included, axes past the dimension ignored): the summed number density of a lattice
+    /// particle with a full neighbourhood (times the cell volume: 1 for a consistent kernel).
+    pub fn lattice_sum(&self, h: f64, d: [f64; 3]) -> f64 {
+        let span = |a: usize| {
+            if a < self.dim {
+                (h / d[a]).ceil() as i64
+            } else {
+                0
+            }
+        };
+        let mut sum = 0.0;
+        for i in -span(0)..=span(0) {
+            for j in -span(1)..=span(1) {
+                for k in -span(2)..=span(2) {
+                    let r = [i, j, k]
+                        .iter()
+                        .zip(d)
+                        .take(self.dim)
+                        .map(|(&n, d)| (n as f64 * d).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                    sum += self.eval(r, h).0;
+                }
+            }
+        }
+        sum
+    }
+
     /// W at r = 0 (the self-contribution to summation density).
     pub fn w0(&self, h: f64) -> f64 {
         self.eval(0.0, h).0

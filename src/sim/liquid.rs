@@ -5,7 +5,9 @@
 //! [`EDGE_TOL`], and *above* it when at or over the last node's. A clamped lookup gives exactly
 //! the edge pressure; in a multi-fluid scene the fraction-weighted sum a·p_edge with a = 1 can
 //! differ from it in the last bit, which the tolerance absorbs. Nothing here calls a counted
-//! lookup, so the diagnostics change neither a result nor `eos_clamped`.
+//! lookup, so the diagnostics change neither a result nor `eos_clamped`. A fluid with a named
+//! cavitation pressure (`eos.cavitation_pressure`) counts as *below* at or under that floor
+//! instead of the table's edge.
 
 use super::{Kind, Simulation};
 use crate::eos::Material;
@@ -23,7 +25,8 @@ pub struct FluidState {
     pub fluid: usize,
     /// Particles of the fluid (nozzle buffers included, as in `final.csv`).
     pub particles: usize,
-    /// Of those, at or below the table's lowest pressure (0 for an analytic EOS).
+    /// Of those, at or below the floor (0 for an analytic EOS): the named cavitation
+    /// pressure where the fluid has one, else the table's lowest pressure.
     pub below: usize,
     /// Of those, at or above the table's highest pressure (0 for an analytic EOS).
     pub above: usize,
@@ -101,9 +104,11 @@ impl Simulation {
         by.into_iter()
             .enumerate()
             .map(|(k, mut ps)| {
-                let edges = self.eval.phys.fluids[k].table_edge_pressures();
+                let m = &self.eval.phys.fluids[k];
+                let edges = m.table_edge_pressures();
                 let (below, above) = edges.map_or((0, 0), |(lo, hi)| {
-                    let b = ps.iter().filter(|&&x| at_or_below(x, lo)).count();
+                    let floor = m.cavitation_pressure().unwrap_or(lo);
+                    let b = ps.iter().filter(|&&x| at_or_below(x, floor)).count();
                     let a = ps.iter().filter(|&&x| at_or_above(x, hi)).count();
                     (b, a)
                 });
@@ -133,7 +138,8 @@ pub struct Interior {
     pub fluid: String,
     /// Interior particles.
     pub particles: usize,
-    /// Share of them at or below the table's lowest pressure (the cavitation floor).
+    /// Share of them at or below the floor: the named cavitation pressure, else the table's
+    /// lowest pressure.
     pub share_below: f64,
     /// 5th, 50th and 95th percentile of their pressure [Pa].
     pub p_percentiles: [f64; 3],
@@ -235,6 +241,7 @@ impl Simulation {
             let name = self.scene.fluids[k].name.clone();
             let mine = (0..fl.len()).filter(|&i| fl[i] as usize == k && free[i]);
             if let Some((lo, _)) = m.table_edge_pressures() {
+                let lo = m.cavitation_pressure().unwrap_or(lo);
                 let mut ps: Vec<f64> = mine.filter(|&i| !near_other(i)).map(|i| p[i]).collect();
                 let below = ps.iter().filter(|&&v| at_or_below(v, lo)).count();
                 ps.sort_by(f64::total_cmp);

@@ -6,7 +6,6 @@
 use super::setup::Seeds;
 use super::Simulation;
 use crate::config::{LoadedScene, Scene};
-use crate::kernel::Kernel;
 use crate::particles::Field;
 
 /// What a particle is: the value of its `kind` column (scenes with a nozzle only; without
@@ -170,34 +169,6 @@ pub(super) fn lattice(s: &Scene, nz: &crate::config::Nozzle) -> Lattice {
         d: [spacing, dy, dz],
         layers,
     }
-}
-
-/// Σ_j W(|x_j|, H) over the infinite lattice of spacings `d` (the origin included): the
-/// summed number density of a lattice particle with a full neighbourhood, so that
-/// m = ρ / Σ W gives summed density ρ (the calibration of `Simulation::calibrate_masses`,
-/// here in closed lattice form because a buffer particle's own neighbourhood is cut by the
-/// buffer's back and, in 3-D, by its rim).
-pub(super) fn lattice_sum(kernel: &Kernel, h: f64, d: [f64; 3]) -> f64 {
-    let dim = kernel.dim;
-    let n = |a: usize| if a < dim { (h / d[a]).ceil() as i64 } else { 0 };
-    let (nx, ny, nz) = (n(0), n(1), n(2));
-    let mut sum = 0.0;
-    for i in -nx..=nx {
-        for j in -ny..=ny {
-            for k in -nz..=nz {
-                let r = ((i as f64 * d[0]).powi(2)
-                    + (j as f64 * d[1]).powi(2)
-                    + if dim == 3 {
-                        (k as f64 * d[2]).powi(2)
-                    } else {
-                        0.0
-                    })
-                .sqrt();
-                sum += kernel.eval(r, h).0;
-            }
-        }
-    }
-    sum
 }
 
 /// The nozzle whose opening holds the transverse position (y, z) (the first one otherwise).

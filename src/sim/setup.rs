@@ -439,7 +439,7 @@ impl Simulation {
     /// Scale masses so the summed density matches `target` (per particle, store order):
     /// m ← m ρ_target/ρ_summed, three passes (exact in one for a uniform region, a fixed-point
     /// iteration near interfaces). Nozzle buffer particles take m = ρ_nozzle / Σ_lattice W
-    /// (`nozzle::lattice_sum`): the summed density of a full neighbourhood on their lattice,
+    /// (`Kernel::lattice_sum`): the summed density of a full neighbourhood on their lattice,
     /// the same for every slot, because the buffer's back and rim lack neighbours and each
     /// released particle's replacement carries its mass to the back of its streamline.
     pub fn calibrate_masses(&mut self, target: &[f64]) {
@@ -499,7 +499,7 @@ impl Simulation {
                     .phys
                     .h_const
                     .unwrap_or_else(|| self.eval.phys.h_of(m, rho));
-                m = rho / super::nozzle::lattice_sum(&kernel, h, lats[k]);
+                m = rho / kernel.lattice_sum(h, lats[k]);
             }
             self.store.get_mut(Field::M)[i] = m;
             if self.store.has(Field::H) {

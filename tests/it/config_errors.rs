@@ -408,6 +408,23 @@ const NONSENSE: &[(&str, On, &[&str], &str, Verdict)] = &[
         "nozzles[0].center",
         Refused,
     ),
+    (
+        "a cavitation pressure with a clamped table",
+        On::Shipped("configs/diesel_quick.toml"),
+        &["fluids.1.eos.cavitation_pressure=0.0"],
+        "fluids[1].eos.cavitation_pressure",
+        Refused,
+    ),
+    (
+        "a cavitation pressure above the table's lowest pressure",
+        On::Shipped("configs/diesel_quick.toml"),
+        &[
+            "fluids.1.eos.off_table=\"extrapolate\"",
+            "fluids.1.eos.cavitation_pressure=2.0e5",
+        ],
+        "fluids[1].eos.cavitation_pressure",
+        Refused,
+    ),
 ];
 
 /// Each nonsense value is refused (exit 2, one line naming the file, the key and the valid

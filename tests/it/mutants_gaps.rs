@@ -471,6 +471,7 @@ fn tabulated_material_counts_its_clamped_lookups() {
         file: "configs/eos/diesel_100C.csv".into(),
         off_table: OffTableChoice::Clamp,
         temperature: None,
+        cavitation_pressure: None,
     };
     let m = Material::from_eos(&eos, crate::util::root()).unwrap();
     assert_eq!(m.clamped(), 0);

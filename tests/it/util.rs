@@ -65,7 +65,8 @@ pub fn wendland_c2_lattice_sum_2d(neighbours: f64) -> f64 {
         for j in -n..=n {
             let q = ((i * i + j * j) as f64).sqrt() / eta;
             if q < 1.0 {
-                sum += 7.0 / (std::f64::consts::PI * eta * eta) * (1.0 - q).powi(4) * (1.0 + 4.0 * q);
+                sum +=
+                    7.0 / (std::f64::consts::PI * eta * eta) * (1.0 - q).powi(4) * (1.0 + 4.0 * q);
             }
         }
     }

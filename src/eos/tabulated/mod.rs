@@ -120,6 +120,9 @@ pub struct Table {
     clamped: AtomicU64,
     /// Clamped lookups per edge: density below, above; temperature below, above.
     edges: [AtomicU64; 4],
+    /// A named cavitation pressure [Pa] under [`OffTable::Extrapolate`]: below the table's
+    /// low-density edge the Tait pressure is floored there (see [`Table::with_cavitation`]).
+    cavitation: Option<f64>,
 }
 
 /// Lookups clamped at each edge of a table (see [`Table::edge_counts`]). A lookup clamped in
@@ -414,6 +417,7 @@ impl Table {
             curves,
             clamped: AtomicU64::new(0),
             edges: Default::default(),
+            cavitation: None,
         })
     }
 
@@ -540,6 +544,22 @@ impl Table {
         }
     }
 
+    /// The table with a named cavitation pressure `p_cav` [Pa] (under
+    /// [`OffTable::Extrapolate`]): stretched below the low-density edge the liquid follows the
+    /// Tait law into tension until its pressure reaches `p_cav`, and stays there,
+    /// p = max(p_Tait(ρ), p_cav), with the Tait sound speed (a cavitating liquid cannot carry
+    /// more tension than its cavitation threshold; Brennen 1995, *Cavitation and Bubble
+    /// Dynamics*, §1.2–1.3). The sound speed is kept so the step stays set by the liquid.
+    pub fn with_cavitation(mut self, p_cav: f64) -> Table {
+        self.cavitation = Some(p_cav);
+        self
+    }
+
+    /// The named cavitation pressure [Pa], if any.
+    pub fn cavitation(&self) -> Option<f64> {
+        self.cavitation
+    }
+
     /// p and c_s at (rho, T); T is ignored by a 1-D table.
     ///
     /// Returns `(p [Pa], c_s [m/s])`. Outside the table the [`OffTable`]
@@ -589,7 +609,7 @@ impl Table {
                 (c.p.eval(&self.rho, kr, r), c.cs.eval(&self.rho, kr, r))
             }
         };
-        Ok(if self.is_2d() {
+        let (p, c) = if self.is_2d() {
             let range = (self.temp[0], self.temp[self.temp.len() - 1]);
             let tt = self.bring_in(t, range, "temperature", "K", e_t)?;
             let kt = locate(&self.temp, tt);
@@ -603,6 +623,10 @@ impl Table {
             }
         } else {
             at(&self.curves[0])
+        };
+        Ok(match self.cavitation {
+            Some(p_cav) if tait && rho < r => (p.max(p_cav), c),
+            _ => (p, c),
         })
     }
 

@@ -588,3 +588,46 @@ fn extrapolate_continues_a_tait_table_exactly_and_is_counted() {
         "a stretched liquid goes into tension"
     );
 }
+
+#[test]
+fn a_named_cavitation_pressure_floors_the_tait_extrapolation() {
+    // the exact Tait liquid of the test above, floored at p_cav below its table
+    let (rho0, c0, gamma, p0) = (770.0_f64, 1100.0_f64, 11.3_f64, 5.0e6_f64);
+    let b = rho0 * c0 * c0 / gamma;
+    let tait = |r: f64| {
+        let s = r / rho0;
+        (
+            p0 + b * (s.powf(gamma) - 1.0),
+            (gamma * b / rho0 * s.powf(gamma - 1.0)).sqrt(),
+        )
+    };
+    let mut text = String::from("rho,p,cs\n");
+    for k in 0..11 {
+        let r = 760.0 + 10.0 * k as f64;
+        let (p, c) = tait(r);
+        text.push_str(&format!("{r},{p:e},{c:e}\n"));
+    }
+    let p_cav = -1.0e7; // the table itself reaches −6.3 MPa at its 760 kg/m³ edge
+    let t = Table::parse(&text, &path(), OffTable::Extrapolate)
+        .unwrap()
+        .with_cavitation(p_cav);
+    assert_eq!(t.cavitation(), Some(p_cav));
+    // where Tait is above the floor it holds (inside the table and just below it); deeper in
+    // tension the pressure stays at p_cav with Tait's sound speed; above the table, Tait
+    for r in [800.0, 759.0, 720.0, 700.0, 600.0, 900.0] {
+        let (p, c) = t.eval(r, 0.0).unwrap();
+        let (pe, ce) = tait(r);
+        let want = if r < 760.0 { pe.max(p_cav) } else { pe };
+        println!("rho = {r}: p = {p:e} (want {want:e}), c = {c} ({ce})");
+        assert!(
+            (p - want).abs() < 1e-9 * b && (c - ce).abs() < 1e-9 * ce,
+            "rho = {r}"
+        );
+    }
+    assert!(
+        tait(700.0).0 < p_cav && tait(759.0).0 > p_cav,
+        "the cases straddle the floor"
+    );
+    // counted as off-table lookups, like the extrapolation
+    assert_eq!(t.edge_counts().rho_below, 4);
+}
