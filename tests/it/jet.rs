@@ -87,9 +87,10 @@ fn tip_speed(h: &[(f64, f64)], a: f64, b: f64) -> (f64, f64) {
 /// (readings every t_end/20) lies between u_s and u_i within three standard errors of the fit
 /// (the tip is one particle: its readings scatter by about a spacing, which the fit's residuals
 /// measure), and the second half's is below the first's by more than three combined standard
-/// errors. Measured with the calibrated nozzle (issue 15, item 2), the quarter-resolution
-/// standard jet's readings every 0.1 µs give 389.8 ± 1.4 m/s over the first µs and
-/// 329.6 ± 5.3 over the second, `diesel_quick`'s 387.1 ± 1.2 and 363.5 ± 0.7. The former bound
+/// errors. Measured with the calibrated nozzle (issue 15, item 2) and the scenes' SSP-RK3 at
+/// CFL 1.0, the quarter-resolution standard jet gives 380.1 ± 2.3 m/s over the first µs and
+/// 351.5 ± 2.2 over the second (with RK2 at 0.2, read every 0.1 µs by `jetsph run`: 389.8 ± 1.4
+/// and 329.6 ± 5.3), `diesel_quick` 387.1 ± 1.2 and 363.5 ± 0.7. The former bound
 /// (the advance between two single readings at t_end/2 and t_end within ±2 spacings of
 /// u_s t/2) was below that scatter: the same quarter-resolution physics read 360 m/s or 330
 /// depending on where the steps were cut.
