@@ -103,7 +103,7 @@ fn periodic_box_budget_closes_mass_and_momentum() {
 }
 
 /// The energy residual of fixed steps dt, dt/2, dt/4 (dt_max below the CFL limit; dyadic, so
-/// that eight, 16 and 32 steps end exactly at t_end) falls at least at the integrator's order
+/// that eight, 16 and 32 steps, or 16, 32 and 64 for the jet, end exactly at t_end) falls at least at the integrator's order
 /// p and at most one order faster: the ratio of successive residuals lies in
 /// [0.75 · 2^p, 1.25 · 2^(p+1)], for Heun (RK2, Shu–Osher form, p = 2) and SSP-RK3 (p = 3),
 /// in the closed periodic box (the right-hand side conserves energy, so the residual is the
@@ -130,7 +130,10 @@ fn energy_residual_falls_at_the_integrators_order() {
                 "regions.0.max=[0.3e-3, 0.3e-3]",
                 "time.cfl=0.9",
             ],
-            2f64.powi(-28),
+            // dt from 2^-29 s (16 steps): at 2^-28 (8 steps, CFL ≈ 0.9) SSP-RK3's first ratio is
+            // pre-asymptotic since the calibrated nozzle and channel ghosts (5.97, then 7.79 at
+            // the next halving)
+            2f64.powi(-29),
             2f64.powi(-25),
         ),
     ];
