@@ -283,7 +283,9 @@ impl Simulation {
     /// A free particle that a step carried through a wall is reflected back: position mirrored,
     /// normal velocity reversed (relative to the wall). The mirror particles push back only
     /// within the support; this keeps a particle from leaving in a violent step. Nozzle buffer
-    /// particles and openings are left alone.
+    /// particles are left alone; a free particle carried back into a nozzle's opening rebounds
+    /// off the buffer, a piston at the nozzle's speed v_n (v′ = 2 v_n − v): nothing flows up
+    /// the injector against its liquid.
     fn reflect_at_walls(&mut self) {
         let dim = self.dim();
         let b = self.eval.bounds.clone();
@@ -309,6 +311,7 @@ impl Simulation {
                 } else {
                     continue;
                 };
+                let mut vw = b.wall_velocity[a][side][a];
                 if a == 0 && side == 0 && !b.openings.is_empty() {
                     let y = self.store.get(Field::Y)[i];
                     let z = if dim == 3 {
@@ -317,11 +320,14 @@ impl Simulation {
                         0.0
                     };
                     if b.in_opening(y, z) {
-                        continue;
+                        // carried back into a nozzle: the buffer is a piston moving at the
+                        // profile's speed there; the particle rebounds off it as off a moving wall
+                        let nz = &self.scene.nozzles[super::nozzle::nozzle_at(&self.scene, y, z)];
+                        let dz = if dim == 3 { z - nz.center[1] } else { 0.0 };
+                        vw = nz.speed((y - nz.center[0]).hypot(dz));
                     }
                 }
                 self.store.get_mut(Field::pos(a))[i] = 2.0 * wall - x;
-                let vw = b.wall_velocity[a][side][a];
                 let v = &mut self.store.get_mut(Field::vel(a))[i];
                 let old = *v;
                 *v = 2.0 * vw - old;

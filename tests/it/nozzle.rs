@@ -309,3 +309,35 @@ fn nozzle_channel_gives_the_buffer_a_full_neighbourhood() {
     println!("channel: buffer worst {buf:.2e} (outermost row {outer:.2e}), domain beside the wall {dom:.2e}");
     assert!(buf < 1e-3 && dom < 1e-3);
 }
+
+/// A free particle carried back into a nozzle's opening rebounds off the buffer, a piston at
+/// the nozzle's speed (v′ = 2 v_n − v: 900 m/s for one arriving at −100 m/s against 400), and
+/// is put back in front of the wall, instead of travelling up the channel (the sharp option's
+/// quarter-resolution jet lost 6 air particles that way before).
+#[test]
+fn backflow_into_the_nozzle_rebounds_off_the_buffer() {
+    use jetsph::particles::Field;
+    use jetsph::sim::Kind;
+    let text = diesel_box(0.02e-3, 0.0);
+    let l = load_str(&text, Path::new("backflow.toml"), &[]).unwrap();
+    let mut sim = Simulation::new(&l).unwrap();
+    let kind = sim.store.col(Field::Kind).u64().to_vec();
+    let (x, y) = (
+        sim.store.get(Field::X).to_vec(),
+        sim.store.get(Field::Y).to_vec(),
+    );
+    // the free particle nearest the wall in front of the opening's centre row
+    let i = (0..kind.len())
+        .filter(|&i| kind[i] == Kind::Free.code() && y[i] < 0.01e-3)
+        .min_by(|&a, &b| x[a].total_cmp(&x[b]))
+        .unwrap();
+    let id = sim.store.ids()[i];
+    sim.store.get_mut(Field::X)[i] = -1e-9;
+    sim.store.get_mut(Field::Vx)[i] = -100.0;
+    let t = sim.t + 1e-11;
+    sim.advance(t).unwrap();
+    let j = sim.store.ids().iter().position(|&k| k == id).unwrap();
+    let (xj, vj) = (sim.store.get(Field::X)[j], sim.store.get(Field::Vx)[j]);
+    println!("backflow: x {xj:e} m, vx {vj} m/s (want x ≥ 0, vx ≈ 900)");
+    assert!(xj >= 0.0 && (vj - 900.0).abs() < 50.0, "x {xj}, vx {vj}");
+}
