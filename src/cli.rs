@@ -118,24 +118,66 @@ pub enum Cmd {
     },
 }
 
+/// `jetsph info`: version, SIMD lanes, compile-time target features, the level built for
+/// against this CPU's; runs before the command line is parsed when this CPU lacks the build's
+/// level (`main`), so it keeps to plain printing.
+pub fn info() {
+    println!("jetsph {}", env!("CARGO_PKG_VERSION"));
+    let lanes = crate::simd::compiled_lanes();
+    let widest = lanes.iter().map(|l| l.1).max().unwrap_or(1);
+    println!("SIMD width: {widest} x f64 ({} bits)", widest * 64);
+    for (name, n) in lanes {
+        println!("  lane {name}: {n} x f64");
+    }
+    println!(
+        "target features: {}",
+        crate::simd::compiled_features().join(", ")
+    );
+    info_cpu();
+    println!("threads available: {}", rayon::current_num_threads());
+}
+
+/// `jetsph info`'s lines on the build's level against this CPU's, and the warning when this CPU
+/// lacks something compiled in.
+fn info_cpu() {
+    use crate::simd::cpu;
+    let fs = cpu::features();
+    let yes = |n: &str, cpu: bool| {
+        let on = fs
+            .iter()
+            .any(|f| f.name == n && if cpu { f.cpu } else { f.compiled });
+        if on {
+            "yes"
+        } else {
+            "no"
+        }
+    };
+    println!(
+        "built for: {} (AVX-512F {}, AVX2 {}, FMA {})",
+        cpu::level_of(&fs, false),
+        yes("avx512f", false),
+        yes("avx2", false),
+        yes("fma", false)
+    );
+    println!(
+        "this CPU: {} (AVX-512F {}, AVX2 {}, FMA {})",
+        cpu::level_of(&fs, true),
+        yes("avx512f", true),
+        yes("avx2", true),
+        yes("fma", true)
+    );
+    if let Some(w) = cpu::lacking_warning(&fs) {
+        println!("{w}");
+    }
+}
+
 /// Parse the command line, run it with what `main` read from the environment, and return the
 /// process exit code.
 pub fn main(launch: &crate::run::Launch) -> i32 {
     let cli = Cli::parse();
     match cli.cmd {
         Cmd::Info => {
-            println!("jetsph {}", env!("CARGO_PKG_VERSION"));
-            let lanes = crate::simd::compiled_lanes();
-            let widest = lanes.iter().map(|l| l.1).max().unwrap_or(1);
-            println!("SIMD width: {widest} x f64 ({} bits)", widest * 64);
-            for (name, n) in lanes {
-                println!("  lane {name}: {n} x f64");
-            }
-            println!(
-                "target features: {}",
-                crate::simd::compiled_features().join(", ")
-            );
-            println!("threads available: {}", rayon::current_num_threads());
+            info();
             0
         }
         Cmd::Check { scene, set } => match config::load(&scene, &set) {

@@ -8,6 +8,17 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    // a build for instructions this CPU lacks dies with SIGILL in its own code (clap's parser
+    // already): refuse before any of it runs; `jetsph info` prints the build and the warning
+    let features = jetsph::simd::cpu::features();
+    if let Some(w) = jetsph::simd::cpu::lacking_warning(&features) {
+        if std::env::args().nth(1).as_deref() == Some("info") {
+            jetsph::cli::info();
+            std::process::exit(0);
+        }
+        eprintln!("jetsph: {w}");
+        std::process::exit(6);
+    }
     // the only place that reads the environment: test hooks and the MPI launcher's rank count
     let launch = jetsph::run::Launch::from_vars(|k| std::env::var(k).ok());
     std::process::exit(jetsph::cli::main(&launch));

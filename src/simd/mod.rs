@@ -1,11 +1,38 @@
 //! SIMD lanes: one trait, [`Lane`], over which every pair computation is written once.
 //!
 //! `f64` is the scalar reference path; [`wide::f64x4`] the fast path compiled for AVX2 + FMA
-//! (`.cargo/config.toml` builds for x86-64-v3). Horizontal sums use a fixed pairwise order so a
+//! (`.cargo/config.toml` builds for x86-64-v3; `RUSTFLAGS="-C target-cpu=..."` overrides it,
+//! and [`cpu`] says whether the running CPU has what was compiled in). Horizontal sums use a fixed pairwise order so a
 //! particle's sum does not depend on how many threads ran.
+
+pub mod cpu;
 
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
 use wide::f64x4;
+
+/// The name of the `n`-lane vector (4 or 8) as compiled with or without AVX-512F / AVX2: `wide`
+/// 0.7 has no 512-bit f64 type, so an AVX-512 build still runs 256-bit vectors (with AVX-512VL
+/// encodings and 32 registers), and the names say so.
+pub const fn lane_name(n: usize, avx512f: bool, avx2: bool) -> &'static str {
+    match (n, avx512f, avx2) {
+        (4, true, _) => "f64x4 (256-bit, AVX-512 build)",
+        (4, false, true) => "f64x4 (AVX2)",
+        (4, false, false) => "f64x4 (2 x SSE2)",
+        (8, true, _) => "f64x8 (2 x 256-bit, AVX-512 build)",
+        (8, false, true) => "f64x8 (2 x AVX2)",
+        (8, false, false) => "f64x8 (4 x SSE2)",
+        _ => "f64",
+    }
+}
+
+/// `lane_name` for this binary's compile-time target features.
+const fn this_lane_name(n: usize) -> &'static str {
+    lane_name(
+        n,
+        cfg!(target_feature = "avx512f"),
+        cfg!(target_feature = "avx2"),
+    )
+}
 
 /// A vector of `N` f64 lanes with the arithmetic the pair passes need.
 pub trait Lane:
@@ -175,7 +202,7 @@ impl Lane for f64 {
 
 impl Lane for f64x4 {
     const N: usize = 4;
-    const NAME: &'static str = "f64x4 (AVX2)";
+    const NAME: &'static str = this_lane_name(4);
     #[inline(always)]
     fn splat(v: f64) -> Self {
         f64x4::splat(v)
@@ -318,7 +345,7 @@ impl AddAssign for F64x8 {
 
 impl Lane for F64x8 {
     const N: usize = 8;
-    const NAME: &'static str = "f64x8 (2 x AVX2)";
+    const NAME: &'static str = this_lane_name(8);
     #[inline(always)]
     fn splat(v: f64) -> Self {
         F64x8(f64x4::splat(v), f64x4::splat(v))
@@ -442,6 +469,27 @@ pub fn compiled_features() -> Vec<&'static str> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lane_names_say_avx512_exactly_when_compiled_with_it() {
+        let avx512 = cfg!(target_feature = "avx512f");
+        for name in [<f64x4 as Lane>::NAME, <F64x8 as Lane>::NAME] {
+            assert_eq!(name.contains("AVX-512"), avx512, "{name}");
+        }
+        assert_eq!(
+            <F64x8 as Lane>::NAME,
+            lane_name(8, avx512, cfg!(target_feature = "avx2"))
+        );
+        // both wordings, whatever this build is
+        assert_eq!(
+            lane_name(8, true, true),
+            "f64x8 (2 x 256-bit, AVX-512 build)"
+        );
+        assert_eq!(lane_name(8, false, true), "f64x8 (2 x AVX2)");
+        assert_eq!(lane_name(4, true, true), "f64x4 (256-bit, AVX-512 build)");
+        assert_eq!(lane_name(4, false, true), "f64x4 (AVX2)");
+        assert!(!lane_name(4, false, false).contains("AVX"));
+    }
 
     #[test]
     fn compress_store_packs_selected_lanes_in_order() {

@@ -6,6 +6,7 @@ mod bench_track;
 mod budget;
 mod checkpoint;
 mod config_errors;
+mod cpu_level;
 mod jet;
 mod lattice;
 mod layout;
