@@ -1,8 +1,7 @@
 //! What `jetsph info` says about the CPU level the binary was built for and the CPU running it
 //! (issue 16, item 2), and `tools/target_cpu_compare`'s table on its own fixture.
 
-use crate::util::{jetsph, root};
-use std::process::Command;
+use crate::util::jetsph;
 
 #[test]
 fn info_names_the_build_level_and_this_cpu() {
@@ -39,15 +38,5 @@ fn info_names_the_build_level_and_this_cpu() {
 
 #[test]
 fn target_cpu_compare_self_test_passes() {
-    let out = Command::new("python3")
-        .arg(root().join("tools/target_cpu_compare"))
-        .arg("--self-test")
-        .output()
-        .expect("cannot start python3");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success() && stdout.contains("self-test: ok"),
-        "tools/target_cpu_compare --self-test failed:\n{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    crate::util::python_self_test("target_cpu_compare");
 }

@@ -72,3 +72,19 @@ pub fn wendland_c2_lattice_sum_2d(neighbours: f64) -> f64 {
     }
     sum
 }
+
+/// Run `python3 tools/<tool> --self-test` and assert that it passed (its last line says
+/// `self-test: ok`): the tools' own fixtures, no benchmark run.
+pub fn python_self_test(tool: &str) {
+    let out = std::process::Command::new("python3")
+        .arg(root().join("tools").join(tool))
+        .arg("--self-test")
+        .output()
+        .expect("cannot start python3");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && stdout.contains("self-test: ok"),
+        "tools/{tool} --self-test failed:\n{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

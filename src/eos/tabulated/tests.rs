@@ -551,12 +551,12 @@ fn diesel_table_loads_and_holds_the_anchor() {
     assert!(ep < 4e-6 && ec < 8e-6, "{ep:e} {ec:e}");
 }
 
-#[test]
-fn extrapolate_continues_a_tait_table_exactly_and_is_counted() {
-    // nodes of an exact Tait liquid: the fit at either edge is that liquid (K′ = γ exactly)
+/// An exact Tait liquid (ρ0 770 kg/m³, c0 1100 m/s, γ 11.3, p0 50 bar; B = ρ0 c0²/γ) and its
+/// table on 11 nodes 760 … 860 kg/m³: returns (CSV text, B, the law ρ ↦ (p, c)).
+fn exact_tait() -> (String, f64, impl Fn(f64) -> (f64, f64)) {
     let (rho0, c0, gamma, p0) = (770.0_f64, 1100.0_f64, 11.3_f64, 5.0e6_f64);
     let b = rho0 * c0 * c0 / gamma;
-    let tait = |r: f64| {
+    let tait = move |r: f64| {
         let s = r / rho0;
         (
             p0 + b * (s.powf(gamma) - 1.0),
@@ -569,6 +569,13 @@ fn extrapolate_continues_a_tait_table_exactly_and_is_counted() {
         let (p, c) = tait(r);
         text.push_str(&format!("{r},{p:e},{c:e}\n"));
     }
+    (text, b, tait)
+}
+
+#[test]
+fn extrapolate_continues_a_tait_table_exactly_and_is_counted() {
+    // nodes of an exact Tait liquid: the fit at either edge is that liquid (K′ = γ exactly)
+    let (text, b, tait) = exact_tait();
     let t = Table::parse(&text, &path(), OffTable::Extrapolate).unwrap();
     for r in [600.0, 740.0, 759.999, 860.001, 900.0, 1000.0] {
         let (p, c) = t.eval(r, 0.0).unwrap();
@@ -592,21 +599,7 @@ fn extrapolate_continues_a_tait_table_exactly_and_is_counted() {
 #[test]
 fn a_named_cavitation_pressure_floors_the_tait_extrapolation() {
     // the exact Tait liquid of the test above, floored at p_cav below its table
-    let (rho0, c0, gamma, p0) = (770.0_f64, 1100.0_f64, 11.3_f64, 5.0e6_f64);
-    let b = rho0 * c0 * c0 / gamma;
-    let tait = |r: f64| {
-        let s = r / rho0;
-        (
-            p0 + b * (s.powf(gamma) - 1.0),
-            (gamma * b / rho0 * s.powf(gamma - 1.0)).sqrt(),
-        )
-    };
-    let mut text = String::from("rho,p,cs\n");
-    for k in 0..11 {
-        let r = 760.0 + 10.0 * k as f64;
-        let (p, c) = tait(r);
-        text.push_str(&format!("{r},{p:e},{c:e}\n"));
-    }
+    let (text, b, tait) = exact_tait();
     let p_cav = -1.0e7; // the table itself reaches −6.3 MPa at its 760 kg/m³ edge
     let t = Table::parse(&text, &path(), OffTable::Extrapolate)
         .unwrap()
