@@ -18,6 +18,13 @@ use serde::{Deserialize, Serialize};
 /// to round-off) belongs to the wall's ghosts, so that it is made exactly once.
 const TIE: f64 = 1e-9;
 
+/// The nearest-face rule at a nozzle plate's corner: a point `gap` beyond a channel face and
+/// `depth` behind the lower-x wall belongs to the channel's ghosts when it is nearer to the
+/// face (ties, within [`TIE`], go to the wall).
+fn nearer(gap: f64, depth: f64) -> bool {
+    gap > 0.0 && gap < depth - TIE * (depth + gap)
+}
+
 /// Boundary treatment of one axis.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -204,9 +211,8 @@ impl Boundaries {
     /// nearer to a channel face than to the wall: that part belongs to the channel's ghosts
     /// (the nearest-face rule at a concave corner, so the region is filled once).
     fn nearer_channel_face(&self, y: f64, depth: f64) -> bool {
-        self.channel_faces().any(|(f, side)| {
-            side * (y - f) > 0.0 && side * (y - f) < depth - TIE * (depth + side * (y - f))
-        })
+        self.channel_faces()
+            .any(|(f, side)| nearer(side * (y - f), depth))
     }
 
     /// Mirror ghosts of the nozzle buffer across the walls of its 2-D channel (the faces
@@ -229,11 +235,7 @@ impl Boundaries {
             }
             for &(f, side) in &faces {
                 let gap = side * (f - x[1][k]);
-                if gap > 0.0
-                    && gap < h[k]
-                    && gap < depth - TIE * (depth + gap)
-                    && self.in_opening(x[1][k], 0.0)
-                {
+                if gap < h[k] && nearer(gap, depth) && self.in_opening(x[1][k], 0.0) {
                     g.x[0].push(x[0][k]);
                     g.x[1].push(2.0 * f - x[1][k]);
                     g.v[0].push(v[0][k]);

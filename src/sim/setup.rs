@@ -471,16 +471,24 @@ impl Simulation {
     /// variable support H = η (m/ρ)^{1/d} depends on m, so the pair is iterated to a fixed
     /// point (the sum changes by O(ΔH/H · lattice error) per step: a few iterations).
     fn calibrate_buffers(&mut self) {
-        let lats: Vec<_> = self
+        let phys = &self.eval.phys;
+        // one mass per nozzle: its buffer is one lattice of one state, every slot alike
+        let masses: Vec<f64> = self
             .scene
             .nozzles
             .iter()
-            .map(|nz| super::nozzle::lattice(&self.scene, nz).d)
+            .map(|nz| {
+                let lat = super::nozzle::lattice(&self.scene, nz);
+                let mut m = nz.rho * lat.d[0] * lat.d[1] * lat.d[2];
+                for _ in 0..8 {
+                    let h = phys.h_const.unwrap_or_else(|| phys.h_of(m, nz.rho));
+                    m = nz.rho / phys.kernel.lattice_sum(h, lat.d);
+                }
+                m
+            })
             .collect();
         let dim = self.dim();
-        let kernel = self.eval.phys.kernel;
-        let n = self.store.len();
-        for i in 0..n {
+        for i in 0..self.store.len() {
             if self.store.col(Field::Kind).u64()[i] == Kind::Free.code() {
                 continue;
             }
@@ -491,16 +499,7 @@ impl Simulation {
                 0.0
             };
             let k = super::nozzle::nozzle_at(&self.scene, y, z);
-            let rho = self.scene.nozzles[k].rho;
-            let mut m = self.store.get(Field::M)[i];
-            for _ in 0..8 {
-                let h = self
-                    .eval
-                    .phys
-                    .h_const
-                    .unwrap_or_else(|| self.eval.phys.h_of(m, rho));
-                m = rho / kernel.lattice_sum(h, lats[k]);
-            }
+            let (m, rho) = (masses[k], self.scene.nozzles[k].rho);
             self.store.get_mut(Field::M)[i] = m;
             if self.store.has(Field::H) {
                 let h = self.eval.phys.h_of(m, rho);
