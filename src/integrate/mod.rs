@@ -33,9 +33,13 @@ pub struct Tableau {
     pub b_hat: Option<Vec<f64>>,
     /// Order of the solution (sets the controller exponent).
     pub order: u32,
-    /// Evaluated in Shu–Osher form (Heun: y1 = ½ y0 + ½ (Y1 + dt f(Y1)), equal in exact
-    /// arithmetic to the weights `b`) instead of by the weights.
-    pub shu_osher: bool,
+    /// Evaluated in low-storage Shu–Osher form instead of by the weights: stage s is
+    /// Y_s = α_s y0 + (1 − α_s)(Y_{s−1} + dt f(Y_{s−1})) with Y_0 = y0 and α_1 = 0, the last
+    /// one the solution (Shu & Osher 1988, eqs. 2.8 and 2.18; Gottlieb & Shu 1998), equal in
+    /// exact arithmetic to the weights `b`. Only one stage state and one derivative live at
+    /// a time, where the Butcher form keeps every derivative until the final combination.
+    /// `None`: by the weights.
+    pub shu_osher: Option<Vec<f64>>,
 }
 
 impl Tableau {
@@ -47,28 +51,28 @@ impl Tableau {
                 b: vec![0.5, 0.5],
                 b_hat: None,
                 order: 2,
-                shu_osher: true,
+                shu_osher: Some(vec![0.0, 0.5]),
             },
             IntegratorKind::Midpoint => Tableau {
                 a: vec![vec![], vec![0.5]],
                 b: vec![0.0, 1.0],
                 b_hat: None,
                 order: 2,
-                shu_osher: false,
+                shu_osher: None,
             },
             IntegratorKind::SspRk3 => Tableau {
                 a: vec![vec![], vec![1.0], vec![0.25, 0.25]],
                 b: vec![1.0 / 6.0, 1.0 / 6.0, 2.0 / 3.0],
                 b_hat: None,
                 order: 3,
-                shu_osher: false,
+                shu_osher: Some(vec![0.0, 0.75, 1.0 / 3.0]),
             },
             IntegratorKind::Rk4 => Tableau {
                 a: vec![vec![], vec![0.5], vec![0.0, 0.5], vec![0.0, 0.0, 1.0]],
                 b: vec![1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0],
                 b_hat: None,
                 order: 4,
-                shu_osher: false,
+                shu_osher: None,
             },
             IntegratorKind::Bs32 => Tableau {
                 a: vec![
@@ -80,7 +84,7 @@ impl Tableau {
                 b: vec![2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0, 0.0],
                 b_hat: Some(vec![7.0 / 24.0, 0.25, 1.0 / 3.0, 0.125]),
                 order: 3,
-                shu_osher: false,
+                shu_osher: None,
             },
         }
     }
@@ -191,27 +195,36 @@ pub fn combine(
     }
 }
 
-/// y1 = ½ y0 + ½ (Y1 + dt f(Y1)) in place in `ys` (which holds Y1); positions first, while
-/// `ys` still holds Y1's velocities.
-pub fn heun_finish(ys: &mut [Vec<f64>], y0: &[&[f64]], dim: usize, dt: f64, k1: &RhsOutput) {
+/// One Shu–Osher stage in place: `ys` holds Y and becomes α y0 + (1 − α)(Y + dt k), with
+/// k = f(Y); positions first, while `ys` still holds Y's velocities (dx/dt = v). For Heun
+/// (α = ½) this is y1 = ½ y0 + ½ (Y1 + dt f(Y1)).
+pub fn shu_osher_stage(
+    ys: &mut [Vec<f64>],
+    y0: &[&[f64]],
+    dim: usize,
+    dt: f64,
+    k: &RhsOutput,
+    alpha: f64,
+) {
+    let beta = 1.0 - alpha;
     let (xs, rest) = ys.split_at_mut(dim);
     for d in 0..dim {
         let x0 = y0[d];
         for ((x, &v), &x0) in xs[d].iter_mut().zip(&rest[d]).zip(x0) {
-            *x = 0.5 * x0 + 0.5 * (*x + dt * v);
+            *x = alpha * x0 + beta * (*x + dt * v);
         }
     }
     for (c, col) in rest.iter_mut().enumerate() {
         let y0 = y0[dim + c];
         let k: &[f64] = if c < dim {
-            &k1.a[c]
+            &k.a[c]
         } else if c == dim {
-            &k1.du
+            &k.du
         } else {
-            &k1.dextra
+            &k.dextra
         };
         for ((y, &k), &y0) in col.iter_mut().zip(k).zip(y0) {
-            *y = 0.5 * y0 + 0.5 * (*y + dt * k);
+            *y = alpha * y0 + beta * (*y + dt * k);
         }
     }
 }
@@ -243,15 +256,18 @@ pub fn stages<S: System + ?Sized>(
 ) -> Stages {
     let dim = sys.dim();
     ks.truncate(1);
-    if tab.shu_osher {
-        // Heun in Shu–Osher form (equal in exact arithmetic): Y1 = y0 + dt k0,
-        // y1 = ½ y0 + ½ (Y1 + dt f(Y1)); k0 is dropped once Y1 exists
+    if let Some(alpha) = &tab.shu_osher {
+        // low-storage Shu–Osher form (equal in exact arithmetic): Y1 = y0 + dt k0, then
+        // Y_s = α_s y0 + (1 − α_s)(Y_{s−1} + dt f(Y_{s−1})) in place; each derivative is
+        // dropped once its stage is formed
         combine(ys, &sys.y0(), dim, dt, &[1.0], ks, saved, None);
         ks.clear();
-        let mut k1 = RhsOutput::default();
-        sys.stage_bytes(stage_bytes(ys, ks, saved));
-        sys.eval(ys, &mut k1);
-        heun_finish(ys, &sys.y0(), dim, dt, &k1);
+        for &a in &alpha[1..] {
+            let mut k = RhsOutput::default();
+            sys.stage_bytes(stage_bytes(ys, ks, saved));
+            sys.eval(ys, &mut k);
+            shu_osher_stage(ys, &sys.y0(), dim, dt, &k, a);
+        }
         return Stages::Solved;
     }
     let stages = tab.stages();

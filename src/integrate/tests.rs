@@ -452,3 +452,67 @@ fn error_norm_scales_each_part_and_names_the_worst() {
         (want.1, want.2)
     );
 }
+
+/// The low-storage Shu–Osher form of Heun and SSP-RK3 is the Butcher form: the α_s give the
+/// weights b (Y_s = y0 + dt Σ_j a_sj k_j with a from the α recursion), and one step of each
+/// form agrees to round-off on the twist (u and extra columns) and on the oscillator
+/// (positions from the stage velocities); the Shu–Osher form keeps no stage derivative.
+#[test]
+fn shu_osher_form_is_the_butcher_form_and_keeps_no_derivative() {
+    for kind in [IntegratorKind::Rk2, IntegratorKind::SspRk3] {
+        let t = Tableau::of(kind);
+        let alpha = t.shu_osher.clone().expect("Shu–Osher form");
+        // weights implied by the recursion: Y_s = α_s y0 + (1 − α_s)(Y_{s−1} + dt k_{s−1}),
+        // with c[s][j] the coefficient of dt k_j in Y_s
+        let n = alpha.len();
+        let mut c = vec![vec![0.0; n]; n + 1];
+        for s in 1..=n {
+            let beta = 1.0 - alpha[s - 1];
+            for j in 0..n {
+                c[s][j] = beta * c[s - 1][j];
+            }
+            c[s][s - 1] += beta;
+        }
+        for (s, row) in t.a.iter().enumerate() {
+            for (j, &a) in row.iter().enumerate() {
+                assert!((c[s][j] - a).abs() < 1e-15, "{kind:?}: a[{s}][{j}]");
+            }
+        }
+        for (j, &b) in t.b.iter().enumerate() {
+            assert!((c[n][j] - b).abs() < 1e-15, "{kind:?}: b[{j}]");
+        }
+        let butcher = Tableau {
+            shu_osher: None,
+            ..t.clone()
+        };
+        let y0 = [1.0, 0.2];
+        let mut a = Ode {
+            y: y0.iter().map(|&v| vec![v]).collect(),
+            f: twist,
+        };
+        let mut b = Ode {
+            y: y0.iter().map(|&v| vec![v]).collect(),
+            f: twist,
+        };
+        let mut osc_a = Oscillator {
+            y: vec![vec![1.0], vec![0.0]],
+        };
+        let mut osc_b = Oscillator {
+            y: vec![vec![1.0], vec![0.0]],
+        };
+        for _ in 0..10 {
+            let (st, ks, _, saved) = stage_values(&t, &mut a, 0.1);
+            assert_eq!(st, Stages::Solved, "{kind:?}");
+            assert!(ks.is_empty() && saved.iter().all(Vec::is_empty), "{kind:?}");
+            a.y = step(&t, &mut a, 0.1);
+            b.y = step(&butcher, &mut b, 0.1);
+            osc_a.y = step(&t, &mut osc_a, 0.1);
+            osc_b.y = step(&butcher, &mut osc_b, 0.1);
+        }
+        for (p, q) in a.y.iter().chain(&osc_a.y).zip(b.y.iter().chain(&osc_b.y)) {
+            let d = (p[0] - q[0]).abs();
+            println!("{kind:?}: Shu–Osher − Butcher after 10 steps {d:.1e}");
+            assert!(d < 1e-14, "{kind:?}: {} against {}", p[0], q[0]);
+        }
+    }
+}
