@@ -104,12 +104,22 @@ pub fn final_picture(sim: &Simulation, path: &Path) -> Result<()> {
         };
         let (x, y) = (st.get(Field::X), st.get(Field::Y));
         let style = |map| (map, scale, unit, marker, (1000, 900));
-        let (range, label) = robust(n, &speed, "|v| [m/s]");
+        // 3-D: every picture is a slice one spacing thick (a projection would show the air in
+        // front of the jet), and a multi-fluid scene adds a projection of its fluid fraction
+        let view = Slice::of(sim, scale, unit);
+        let title = format!("{title}{}", view.label);
+        let title = title.as_str();
+        let shown = |i: usize| view.holds(i);
+        let (range, label) = robust(
+            n,
+            &|i| if shown(i) { speed(i) } else { f64::NAN },
+            "|v| [m/s]",
+        );
         let mut res = scatter_points_png(
             path,
             &format!("{title}, speed"),
             n,
-            &|i| Some((x[i], y[i], speed(i))),
+            &|i| shown(i).then(|| (x[i], y[i], speed(i))),
             &label,
             range,
             style(ColourMap::Viridis),
@@ -122,25 +132,47 @@ pub fn final_picture(sim: &Simulation, path: &Path) -> Result<()> {
                 &sibling(path, "fluid"),
                 &format!("{title}, fluid fraction"),
                 n,
-                &|i| Some((x[i], y[i], frac[i])),
+                &|i| shown(i).then(|| (x[i], y[i], frac[i])),
                 "fraction of fluid 2+",
                 Some((0.0, 1.0)),
                 style(ColourMap::RedBlue),
             );
             if res.is_ok() {
-                let (range, label) = robust(n, &|i| p[i], "p [Pa]");
+                let (range, label) =
+                    robust(n, &|i| if shown(i) { p[i] } else { f64::NAN }, "p [Pa]");
                 res = scatter_points_png(
                     &sibling(path, "pressure"),
                     &format!("{title}, pressure"),
                     n,
-                    &|i| Some((x[i], y[i], p[i])),
+                    &|i| shown(i).then(|| (x[i], y[i], p[i])),
                     &label,
                     range,
                     style(ColourMap::Turbo),
                 );
             }
             if res.is_ok() {
-                res = liquid_picture(sim, &sibling(path, "liquid"), &title, p, scale, unit);
+                res = liquid_picture(
+                    sim,
+                    &sibling(path, "liquid"),
+                    title,
+                    p,
+                    &view,
+                    (scale, unit),
+                );
+            }
+            if res.is_ok() && dim == 3 {
+                // the projection along z of the particles mostly of the other fluids (the
+                // jet's liquid): the gas around it would hide it
+                let title = title.trim_end_matches(view.label.as_str());
+                res = scatter_points_png(
+                    &sibling(path, "projection"),
+                    &format!("{title}, fraction ≥ 0.5, projected along z"),
+                    n,
+                    &|i| (frac[i] >= 0.5).then(|| (x[i], y[i], frac[i])),
+                    "fraction of fluid 2+",
+                    Some((0.0, 1.0)),
+                    style(ColourMap::RedBlue),
+                );
             }
         }
         res
@@ -149,6 +181,47 @@ pub fn final_picture(sim: &Simulation, path: &Path) -> Result<()> {
         path: path.to_path_buf(),
         reason,
     })
+}
+
+/// What a 2-D or 3-D picture shows: everything (2-D), or in 3-D the particles of a slice one
+/// spacing thick across z (the nozzle's plane, else the mid-plane), named in the title.
+pub(crate) struct Slice<'a> {
+    z: Option<(&'a [f64], f64, f64)>,
+    label: String,
+}
+
+impl<'a> Slice<'a> {
+    /// The view of `sim`'s pictures: in 3-D the slab [lo, lo + s) with s = the first region's
+    /// spacing and lo = max(z_min, z_c − s/2), z_c the first nozzle's z (a nozzle on the
+    /// symmetry plane z = z_min gives the slab of the particles next to it), else the
+    /// domain's mid-plane.
+    fn of(sim: &'a Simulation, scale: f64, unit: &str) -> Self {
+        let sc = &sim.scene;
+        if sim.dim() != 3 {
+            return Slice {
+                z: None,
+                label: String::new(),
+            };
+        }
+        let s = sc.spacing0();
+        let zc = sc
+            .nozzles
+            .first()
+            .map_or(0.5 * (sc.domain.min[2] + sc.domain.max[2]), |nz| {
+                nz.center[1]
+            });
+        let lo = (zc - 0.5 * s).max(sc.domain.min[2]);
+        let hi = lo + s;
+        Slice {
+            z: Some((sim.store.get(Field::Z), lo, hi)),
+            label: format!(" (slice {:.3} ≤ z < {:.3} {unit})", lo * scale, hi * scale),
+        }
+    }
+
+    /// Whether particle `i` is in the view.
+    fn holds(&self, i: usize) -> bool {
+        self.z.is_none_or(|(z, lo, hi)| z[i] >= lo && z[i] < hi)
+    }
 }
 
 /// The lower and upper percentiles of the data-scaled colour bars.
@@ -188,8 +261,8 @@ fn liquid_picture(
     path: &Path,
     title: &str,
     p: &[f64],
-    scale: f64,
-    unit: &str,
+    view: &Slice,
+    (scale, unit): (f64, &str),
 ) -> std::result::Result<(), String> {
     let sc = &sim.scene;
     let (Some(nz), Some(p_amb)) = (sc.nozzles.first(), ambient_pressure(sc)) else {
@@ -205,7 +278,7 @@ fn liquid_picture(
     // the rule of summary.json's liquid_state (within 1e-12 of the edge pressure)
     let edge =
         |i: usize| edges.is_some_and(|(lo, hi)| at_or_below(p[i], lo) || at_or_above(p[i], hi));
-    let mine = |i: usize| fl[i] == k as u64;
+    let mine = |i: usize| fl[i] == k as u64 && view.holds(i);
     // p − p_ambient of the fluid's particles, NaN (grey) at a table edge and for the others
     let dp = |i: usize| {
         if mine(i) && !edge(i) {

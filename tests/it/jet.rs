@@ -203,6 +203,46 @@ fn quick_jet_tip_lies_between_the_stagnation_and_impact_speeds() {
     check_tip("diesel_quick", &sim, &tips);
 }
 
+/// The Table 1 jet in 3-D, quick form (`configs/diesel_3d_quick.toml`: a quarter of the round
+/// jet between the symmetry planes y = 0 and z = 0, 20 µm spacing, 12,170 particles at 2 µs):
+/// its tip within the same physical bounds as the 2-D jets' (the head's stagnation balance and
+/// the planar impact do not depend on the dimension; measured 0.719 mm against 0.684–0.781,
+/// tip speed 390.4 ± 1.5 m/s over the first µs and 337.0 ± 6.4 over the second),
+/// mass conserved counting the injection, ids unique, and its pictures: every one a slice
+/// through the nozzle's plane, plus the liquid's projection along z.
+#[test]
+fn quick_3d_jet_tip_lies_between_the_stagnation_and_impact_speeds() {
+    let (tips, mut sim, secs) = run_jet("configs/diesel_3d_quick.toml", &[]);
+    sim.refresh_derived();
+    let (dm, _, _) = sim.conservation_errors();
+    let mut ids: Vec<u64> = sim.store.ids().to_vec();
+    ids.sort_unstable();
+    ids.dedup();
+    println!(
+        "diesel_3d_quick: {} particles, {} steps, {secs:.1} s wall; mass error {dm:.2e} (bound 1e-11)",
+        sim.store.len(),
+        sim.step
+    );
+    assert_eq!(ids.len(), sim.store.len(), "duplicated particle ids");
+    assert!(dm < 1e-11, "mass error {dm}");
+    check_tip("diesel_3d_quick", &sim, &tips);
+    let dir = crate::util::tmp("jet3d_pictures");
+    std::fs::create_dir_all(&dir).unwrap();
+    jetsph::io::pictures::final_picture(&sim, &dir.join("final.png")).unwrap();
+    for name in [
+        "final",
+        "final_fluid",
+        "final_pressure",
+        "final_liquid",
+        "final_projection",
+    ] {
+        let len = std::fs::metadata(dir.join(format!("{name}.png")))
+            .map(|m| m.len())
+            .unwrap_or(0);
+        assert!(len > 1000, "{name}.png missing or empty ({len} bytes)");
+    }
+}
+
 /// The tip history of a jet run (`tip.csv`, `tip.png`): one row per snapshot (the start, every
 /// 0.05 µs, the end), times increasing, the tip non-decreasing once liquid is out and its last
 /// row `summary.json`'s `jet_tip` to the digit; the liquid-pressure picture beside the others;
