@@ -1,6 +1,6 @@
 //! Command line: `jetsph run | resume | inspect | check | study | info`. Errors print one line and exit
 //! with code 2 for a bad scene (or a refused resume override), 1 for a failed run or a bad
-//! checkpoint, 3 when SIGINT/SIGTERM stopped the run after writing a checkpoint, and 4 when a
+//! checkpoint, 3 when SIGINT/SIGTERM/SIGUSR1 stopped the run after writing a checkpoint, and 4 when a
 //! second signal stopped it at once.
 
 use crate::checkpoint::Checkpoint;

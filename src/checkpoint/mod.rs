@@ -52,7 +52,7 @@ pub const ALIGN: usize = 64;
 pub const ENDIAN_MARK: u32 = 0x0102_0304;
 /// Size of the trailer (checksum, padding, end magic).
 pub const TRAILER_BYTES: usize = 16;
-/// Exit code of a run stopped by SIGINT/SIGTERM after writing a checkpoint.
+/// Exit code of a run stopped by SIGINT/SIGTERM/SIGUSR1 after writing a checkpoint.
 pub const EXIT_INTERRUPTED: i32 = 3;
 /// Exit code of a run stopped at once by a second SIGINT/SIGTERM (nothing more written).
 pub const EXIT_ABORTED: i32 = 4;
@@ -115,15 +115,20 @@ pub fn stop_requested() -> bool {
     STOP.load(Ordering::SeqCst)
 }
 
-/// Install the SIGINT/SIGTERM handlers of the command line: the first signal sets [`STOP`],
-/// a second one exits at once with [`EXIT_ABORTED`] (a checkpoint being written is left as a
-/// temporary file; the last good one stays in place).
+/// Install the signal handlers of the command line. SIGINT/SIGTERM: the first signal sets
+/// [`STOP`], a second one exits at once with [`EXIT_ABORTED`] (a checkpoint being written is
+/// left as a temporary file; the last good one stays in place). SIGUSR1 only sets [`STOP`]:
+/// the batch system's warning before the wall-time limit (Slurm's `--signal=USR1@SECONDS`
+/// sends it to every task), so that the run checkpoints after its step and exits with
+/// [`EXIT_INTERRUPTED`], the code a requeue chain resumes on (`tools/jetsph_chain`); a repeated
+/// warning never aborts the checkpoint it asked for.
 pub fn install_signal_handlers() -> std::io::Result<()> {
-    use signal_hook::consts::{SIGINT, SIGTERM};
+    use signal_hook::consts::{SIGINT, SIGTERM, SIGUSR1};
     for sig in [SIGINT, SIGTERM] {
         // order matters: the shutdown checks the flag before the second handler sets it
         signal_hook::flag::register_conditional_shutdown(sig, EXIT_ABORTED, &STOP)?;
         signal_hook::flag::register(sig, &STOP)?;
     }
+    signal_hook::flag::register(SIGUSR1, &STOP)?;
     Ok(())
 }

@@ -2,6 +2,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod acoustics;
+mod batch;
 mod bench_track;
 mod budget;
 mod candidates;
