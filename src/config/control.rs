@@ -80,6 +80,28 @@ pub struct Output {
     /// Write a PNG picture at the end.
     #[serde(default = "yes")]
     pub picture: bool,
+    /// Fragment statistics of the liquid at every snapshot (`fragments.csv`, `fragments.png`,
+    /// `summary.json`'s `fragments`); absent: on in a scene with a nozzle, off otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fragments: Option<Fragments>,
+}
+
+/// `[output.fragments]`: which liquid the fragment statistics group, and the symmetry planes
+/// its fragments are mirrored in (`crate::sim::fragments`).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Fragments {
+    /// Compute them (a jet's default is on; `false` turns them off).
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    /// The liquid's fluid name (default: the first nozzle's fluid, else the only fluid).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fluid: Option<String>,
+    /// Axes whose lower face (x_a = domain.min[a]) is a symmetry plane: each fragment stands for
+    /// itself and its mirror images (default: the wall axes on which the first nozzle's centre
+    /// lies on the lower face, e.g. the jets' y = 0 axis).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub symmetry: Option<Vec<usize>>,
 }
 
 fn yes() -> bool {
@@ -93,6 +115,7 @@ impl Default for Output {
             vtu: true,
             csv: None,
             picture: true,
+            fragments: None,
         }
     }
 }

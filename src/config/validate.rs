@@ -403,6 +403,7 @@ pub fn validate(s: &Scene) -> Check {
             );
         }
     }
+    validate_fragments(s)?;
     let c = &s.checkpoint;
     for (k, v) in [
         ("checkpoint.interval_time", c.interval_time),
@@ -503,6 +504,48 @@ fn validate_smooth(s: &Scene) -> Check {
             return err(
                 "domain.max",
                 "the taylor_green reference needs a square box",
+            );
+        }
+    }
+    Ok(())
+}
+
+/// `[output.fragments]`: a known fluid (needed where neither a nozzle nor a single fluid names
+/// it), symmetry axes that exist and are not periodic.
+fn validate_fragments(s: &Scene) -> Check {
+    let Some(f) = s.output.fragments.as_ref().filter(|f| f.enabled) else {
+        return Ok(());
+    };
+    match &f.fluid {
+        Some(name) if !s.fluids.iter().any(|x| &x.name == name) => {
+            let names: Vec<&str> = s.fluids.iter().map(|x| x.name.as_str()).collect();
+            return err(
+                "output.fragments.fluid",
+                format!("unknown fluid `{name}` (the scene's fluids: {names:?})"),
+            );
+        }
+        None if s.nozzles.is_empty() && s.fluids.len() > 1 => {
+            return err(
+                "output.fragments.fluid",
+                "required: the scene has several fluids and no nozzle to take the liquid from",
+            );
+        }
+        _ => {}
+    }
+    for &a in f.symmetry.iter().flatten() {
+        if a >= s.scene.dimension {
+            return err(
+                "output.fragments.symmetry",
+                format!(
+                    "axis {a} is not an axis of this {}-D scene",
+                    s.scene.dimension
+                ),
+            );
+        }
+        if s.domain.boundary[a] == BoundaryKind::Periodic {
+            return err(
+                "output.fragments.symmetry",
+                format!("axis {a} is periodic: it has no lower face to mirror in"),
             );
         }
     }

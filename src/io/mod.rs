@@ -1,6 +1,7 @@
 //! Output: `final.csv`, snapshots (VTU for ParaView with a `.pvd` time series; CSV in 1-D),
 //! `summary.json`, and PNG pictures.
 
+pub mod fragments;
 pub mod picture;
 pub mod pictures;
 pub mod quantile;

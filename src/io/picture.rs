@@ -91,6 +91,8 @@ pub struct Panel<'a> {
     pub title: &'a str,
     /// Label of the y axis.
     pub ylabel: &'a str,
+    /// Label of this panel's x axis, where it differs from the picture's.
+    pub xlabel: Option<&'a str>,
     /// Series to draw, coloured in order blue, red, green, orange, ...
     pub series: Vec<Series<'a>>,
 }
@@ -208,7 +210,7 @@ pub fn profile_png(
         );
         chart
             .configure_mesh()
-            .x_desc(xlabel)
+            .x_desc(panel.xlabel.unwrap_or(xlabel))
             .y_desc(panel.ylabel)
             .label_style((FONT, fs * 0.85))
             .axis_desc_style((FONT, fs))
@@ -593,6 +595,7 @@ mod tests {
             .map(|k| Panel {
                 title: names[k].0,
                 ylabel: names[k].1,
+                xlabel: None,
                 series: vec![
                     Series {
                         label: "SPH",

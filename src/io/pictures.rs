@@ -83,6 +83,7 @@ pub fn final_picture(sim: &Simulation, path: &Path) -> Result<()> {
                 Panel {
                     title: labels[k].0,
                     ylabel: labels[k].1,
+                    xlabel: None,
                     series,
                 }
             })

@@ -77,6 +77,7 @@ impl TipLog {
         let panel = Panel {
             title: "jet tip (farthest released liquid with own fraction ≥ ½)",
             ylabel: "tip [mm]",
+            xlabel: None,
             series: vec![
                 Series {
                     label: "",

@@ -5,6 +5,7 @@ use crate::checkpoint::{self, Checkpoint};
 use crate::config::LoadedScene;
 use crate::error::{Error, Result};
 use crate::io;
+use crate::io::fragments::FragmentLog;
 use crate::io::tip::TipLog;
 use crate::particles::Field;
 use crate::sim::Simulation;
@@ -127,13 +128,16 @@ fn run_from(loaded: &LoadedScene, opts: &RunOptions, ck: Option<&Checkpoint>) ->
     pool.install(|| run_inner(loaded, opts, nthreads, ck))
 }
 
-/// What a snapshot writes: CSV and VTU files under `dir`, and the rows of the liquid-state
-/// series `series` (scenes with a tabulated fluid).
+/// What a snapshot writes: CSV and VTU files under `dir`, the rows of the liquid-state
+/// series `series` (scenes with a tabulated fluid), and the fragment statistics of `frag`
+/// (`fragments.csv` under `out`).
 struct SnapOut<'a> {
     dir: &'a Path,
+    out: &'a Path,
     csv: bool,
     vtu: bool,
     series: Option<&'a Path>,
+    frag: Option<&'a crate::sim::fragments::Spec>,
 }
 
 fn snapshot(
@@ -141,8 +145,9 @@ fn snapshot(
     so: &SnapOut,
     k: usize,
     pvd: &mut Vec<(f64, String)>,
+    frags: &mut FragmentLog,
 ) -> Result<()> {
-    sim.gathered(|sim| snapshot_whole(sim, so, k, pvd))?;
+    sim.gathered(|sim| snapshot_whole(sim, so, k, pvd, frags))?;
     note_output(sim);
     Ok(())
 }
@@ -172,10 +177,16 @@ fn snapshot_whole(
     so: &SnapOut,
     k: usize,
     pvd: &mut Vec<(f64, String)>,
+    frags: &mut FragmentLog,
 ) -> Result<()> {
     let (dir, csv, vtu) = (so.dir, so.csv, so.vtu);
     if let Some(path) = so.series {
         append_liquid_rows(path, sim)?;
+    }
+    if let Some(spec) = so.frag {
+        // on the whole state (gathered in a decomposed run), so the figures are the ranks'
+        frags.push(sim.fragment_stats(spec));
+        frags.write_csv(so.out)?;
     }
     if vtu {
         let name = format!("snap_{k:04}.vtu");
@@ -265,14 +276,22 @@ fn run_inner(
         let kept: String = old.lines().take(keep).map(|l| format!("{l}\n")).collect();
         std::fs::write(&series_path, kept).map_err(|e| Error::io(&series_path, e))?;
     }
+    // the liquid's fragments at every snapshot (jets, or `[output.fragments]`): fragments.csv
+    let frag_spec = crate::sim::fragments::Spec::of(sc);
+    let mut frags = match ck {
+        Some(_) if frag_spec.is_some() => FragmentLog::resumed(out, k),
+        _ => FragmentLog::new(),
+    };
     let so = SnapOut {
         dir: &snaps,
+        out,
         csv,
         vtu,
         series,
+        frag: frag_spec.as_ref(),
     };
     if ck.is_none() {
-        snapshot(&mut sim, &so, k, &mut pvd)?;
+        snapshot(&mut sim, &so, k, &mut pvd, &mut frags)?;
         record_tip(&sim, tips.as_mut(), out, root)?;
         k += 1;
     }
@@ -318,7 +337,7 @@ fn run_inner(
         snap_at_end = false;
         if sim.t >= t_stop && t_stop == next_out && sim.t < t_end {
             sim.refresh_derived();
-            snapshot(&mut sim, &so, k, &mut pvd)?;
+            snapshot(&mut sim, &so, k, &mut pvd, &mut frags)?;
             record_tip(&sim, tips.as_mut(), out, root)?;
             if sc.output.picture {
                 // the pictures at the set (snapshot) times, like the paper's figures
@@ -389,11 +408,14 @@ fn run_inner(
     }
     sim.refresh_derived();
     if !snap_at_end {
-        snapshot(&mut sim, &so, k, &mut pvd)?;
+        snapshot(&mut sim, &so, k, &mut pvd, &mut frags)?;
         record_tip(&sim, tips.as_mut(), out, root)?;
     }
     if let Some(tips) = tips.as_ref().filter(|_| root && sc.output.picture) {
         tips.write_png(out, &sc.scene.name)?;
+    }
+    if root && sc.output.picture {
+        frags.write_png(out, &sc.scene.name, dim)?;
     }
     let l1 = sim.gathered(|sim| {
         io::write_csv(&out.join("final.csv"), sim)?;
@@ -564,6 +586,7 @@ fn run_inner(
         },
         injected_mass: sum(6),
         jet_tip,
+        fragments: frags.last().cloned(),
         eos_clamped: sum(7) as u64,
         liquid_state,
         two_fluid,

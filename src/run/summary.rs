@@ -74,6 +74,11 @@ pub struct Summary {
     /// Jet penetration from the nozzle wall [m] (scenes with a nozzle; see `Simulation::jet_tip`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub jet_tip: Option<f64>,
+    /// The liquid's fragments in the final state (`fragments.csv`'s last row in full, with the
+    /// largest fragments and the size histogram; [`crate::sim::fragments`]): scenes with a
+    /// nozzle or `[output.fragments]`; on rank 0 only in a decomposed run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fragments: Option<crate::sim::fragments::Stats>,
     /// Tabulated-EOS lookups clamped to a table edge (`off_table = "clamp"`).
     pub eos_clamped: u64,
     /// Per tabulated fluid, by name: its clamped lookups by edge and the share of its particles

@@ -14,12 +14,14 @@
 //! * `parallel`: the collectives of a decomposed run (reductions, migration, load balancing,
 //!   gathering the whole state for output);
 //! * `diagnose`: who a failed particle is and who was near it;
+//! * `fragments`: the liquid's connected fragments and their statistics;
 //! * `liquid`: where each fluid's particles sit against its EOS table's edges;
 //! * `budget`: the open-system budgets of mass, momentum and energy (injected, boundary,
 //!   residual).
 
 pub mod budget;
 mod diagnose;
+pub mod fragments;
 pub mod liquid;
 pub mod memory;
 mod nozzle;

@@ -8,6 +8,7 @@ mod candidates;
 mod checkpoint;
 mod config_errors;
 mod cpu_level;
+mod fragments;
 mod jet;
 mod lattice;
 mod layout;
