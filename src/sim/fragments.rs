@@ -407,7 +407,7 @@ impl Simulation {
     pub fn fragment_stats(&self, spec: &Spec) -> Stats {
         let liq = self.liquid(spec);
         let frags = group(&self.eval.geo, &liq, &spec.mirror);
-        let volume = liq.vol.iter().sum();
+        let volume = liq.vol.iter().fold(0.0, |a, v| a + v);
         stats(&frags, spec, self.dim(), self.t, volume)
     }
 }

@@ -153,9 +153,9 @@ fn split_run_matches(
         x, y,
         "{name}, {threads} thread(s): budget differs after resuming"
     );
-    // a jet's tip history and the liquid-state series continue across the restart (none
-    // without a nozzle or a tabulated fluid)
-    for f in ["tip.csv", "liquid_state.csv"] {
+    // a jet's tip history, fragment statistics and the liquid-state series continue across
+    // the restart (none without a nozzle or a tabulated fluid)
+    for f in ["tip.csv", "fragments.csv", "liquid_state.csv"] {
         let (x, y) = (a.join(f), b.join(f));
         assert_eq!(x.exists(), y.exists(), "{name}: {f} in one run only");
         if x.exists() {
@@ -165,6 +165,15 @@ fn split_run_matches(
             );
         }
     }
+    let frag = |d: &Path| -> serde_json::Value {
+        let s: serde_json::Value = serde_json::from_slice(&read(&d.join("summary.json"))).unwrap();
+        s["fragments"].clone()
+    };
+    assert_eq!(
+        frag(&a),
+        frag(&b),
+        "{name}, {threads} thread(s): fragments differ after resuming"
+    );
     let full = Checkpoint::open(&ckpt(&a, n)).unwrap();
     println!(
         "{name}, {threads} thread(s): steps {m} + {} = {n}, {} particles, t = {:.4e}: final.csv and ckpt_{n} identical ({} bytes), {:.2} s",
