@@ -87,6 +87,13 @@ fn rank_independent(scene: &str, tag: &str, sets: &[&str]) -> Value {
             "{scene}: final.csv on {ranks} ranks differs from the serial run"
         );
         assert_eq!(s["steps"], ref_sum["steps"]);
+        // a jet's fragment statistics, computed on the gathered state: the same bytes
+        let frag = |d: &Path| std::fs::read(d.join("fragments.csv")).ok();
+        assert!(
+            frag(&d) == frag(&serial),
+            "{scene}: fragments.csv on {ranks} ranks differs from the serial run"
+        );
+        assert_eq!(s["fragments"], ref_sum["fragments"], "{scene}: fragments");
         let parts: u64 = s["particles_per_rank"]
             .as_array()
             .unwrap()
