@@ -79,6 +79,18 @@ fn default_delta() -> f64 {
     0.1
 }
 
+/// Surface tension σ between two fluids (`[[hydro.surface_tension]]`): the capillary stress
+/// Π = σ|∇c|(I/d − n̂⊗n̂) of Hu & Adams (2006) on the pair's colour gradient
+/// ([`crate::physics::surface_tension`]).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurfaceTension {
+    /// The two fluids' names (`[[fluids]]`).
+    pub fluids: [String; 2],
+    /// σ [N/m in 3-D; N in 2-D, per unit depth].
+    pub sigma: f64,
+}
+
 /// What each fluid's EOS is evaluated on in a multi-fluid scene (paper §1.3, after Ott 1999).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -128,6 +140,10 @@ pub struct Hydro {
     /// How the divergence of the viscous stress is discretised (viscous scenes only).
     #[serde(default)]
     pub viscous_operator: ViscousOperator,
+    /// Surface tension between pairs of fluids (`[[hydro.surface_tension]]`, one entry per
+    /// pair); absent = off (no colour-gradient or capillary pass runs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub surface_tension: Option<Vec<SurfaceTension>>,
     /// Uniform body acceleration g [m/s²], one entry per dimension (gravity, or the pressure
     /// gradient that drives a Poiseuille flow in a periodic channel); absent = none.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -16,6 +16,7 @@
 //! | `kernel.support` / `kernel.neighbours` | η ≤ [`ETA_MIN`]; more neighbours than particles; H wider than the box | η < [`ETA_ADVISED`] | kernel consistency |
 //! | `hydro.artificial_viscosity.alpha`, `.beta` | | > [`AV_ALPHA_ADVISED`], [`AV_BETA_ADVISED`] | over-damping |
 //! | `hydro.artificial_conductivity.alpha_u` | < 0 | > [`AV_ALPHA_ADVISED`] | anti-diffusion / smearing |
+//! | `hydro.surface_tension[k].sigma` | ≤ 0 or not finite | | a negative σ makes the interface grow |
 //! | `hydro.density_diffusion.delta` | > [`DELTA_MAX`] | | no longer a correction |
 //! | `output.snapshot_interval` | | > t_end − t_start | only the first and last are written |
 //! | `validation.error_range` | outside the domain | | the norm is over particles |
@@ -301,6 +302,16 @@ fn hydro(s: &Scene, warn: &mut Vec<Warning>, item: &Item) -> Result<(), Refusal>
                 ac.alpha_u,
                 format!("[0, {AV_ALPHA_ADVISED}]"),
                 "more than three times Price's (2008) α_u = 1: the conductivity smears u far from contacts".into(),
+            ));
+        }
+    }
+    for (k, st) in s.hydro.surface_tension.iter().flatten().enumerate() {
+        if !(st.sigma > 0.0 && st.sigma.is_finite()) {
+            return Err(item(
+                &format!("hydro.surface_tension[{k}].sigma"),
+                st.sigma,
+                "(0, ∞)".into(),
+                "surface tension pulls an interface together only with σ > 0 (σ = 0: leave the entry out)".into(),
             ));
         }
     }

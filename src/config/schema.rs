@@ -241,6 +241,31 @@ pub struct Region {
     /// Optional velocity perturbation.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub perturbation: Option<Perturbation>,
+    /// Keep only the lattice points inside (or outside) a ball (a disc in 2-D): a droplet, and
+    /// the fluid around it on the same lattice; absent = the whole box.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ball: Option<Ball>,
+}
+
+/// `regions[k].ball`: a ball that selects a region's lattice points.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ball {
+    /// Centre [m].
+    pub center: Vec<f64>,
+    /// Radius [m].
+    pub radius: f64,
+    /// Keep the points outside the ball instead of those inside.
+    #[serde(default)]
+    pub outside: bool,
+}
+
+impl Ball {
+    /// True when the region keeps the point `p` (its first `dim` coordinates).
+    pub fn keeps(&self, p: &[f64], dim: usize) -> bool {
+        let r2: f64 = (0..dim).map(|a| (p[a] - self.center[a]).powi(2)).sum();
+        (r2 < self.radius * self.radius) != self.outside
+    }
 }
 
 /// Velocity profile across a nozzle.

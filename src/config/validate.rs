@@ -231,6 +231,10 @@ pub fn validate(s: &Scene) -> Check {
         }
         vec_len(&key("min"), &r.min, dim)?;
         vec_len(&key("max"), &r.max, dim)?;
+        if let Some(b) = &r.ball {
+            vec_len(&key("ball.center"), &b.center, dim)?;
+            positive(&key("ball.radius"), b.radius)?;
+        }
         for a in 0..dim {
             if r.max[a] <= r.min[a] {
                 return err(
@@ -372,6 +376,7 @@ pub fn validate(s: &Scene) -> Check {
         }
     }
     validate_smooth(s)?;
+    validate_surface_tension(s)?;
     for (k, nz) in s.nozzles.iter().enumerate() {
         let key = |f: &str| format!("nozzles[{k}].{f}");
         if dim < 2 {
@@ -505,6 +510,48 @@ fn validate_smooth(s: &Scene) -> Check {
                 "the taylor_green reference needs a square box",
             );
         }
+    }
+    Ok(())
+}
+
+/// `[[hydro.surface_tension]]`: two distinct, defined fluids per entry, each pair once (σ's range: `ranges.rs`).
+fn validate_surface_tension(s: &Scene) -> Check {
+    let Some(st) = &s.hydro.surface_tension else {
+        return Ok(());
+    };
+    let names: Vec<&str> = s.fluids.iter().map(|f| f.name.as_str()).collect();
+    let mut seen = Vec::new();
+    for (k, e) in st.iter().enumerate() {
+        let key = |f: &str| format!("hydro.surface_tension[{k}].{f}");
+        let mut idx = [0; 2];
+        for (a, name) in e.fluids.iter().enumerate() {
+            idx[a] = names.iter().position(|n| n == name).ok_or_else(|| {
+                (
+                    key("fluids"),
+                    format!("unknown fluid `{name}`; defined: {}", names.join(", ")),
+                )
+            })?;
+        }
+        if idx[0] == idx[1] {
+            return err(
+                key("fluids"),
+                format!(
+                    "names `{}` twice: surface tension acts between two fluids",
+                    e.fluids[0]
+                ),
+            );
+        }
+        let pair = (idx[0].min(idx[1]), idx[0].max(idx[1]));
+        if seen.contains(&pair) {
+            return err(
+                key("fluids"),
+                format!(
+                    "the pair `{}`–`{}` has an earlier entry",
+                    e.fluids[0], e.fluids[1]
+                ),
+            );
+        }
+        seen.push(pair);
     }
     Ok(())
 }

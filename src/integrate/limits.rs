@@ -25,36 +25,41 @@ pub enum Limiter {
     Viscosity,
     /// The embedded error controller's proposal (or a rejected step).
     ErrorController,
+    /// The capillary limit of surface tension.
+    Capillary,
 }
 
 impl Limiter {
     /// Every limiter, in code order.
-    pub const ALL: [Limiter; 4] = [
+    pub const ALL: [Limiter; 5] = [
         Limiter::Cfl,
         Limiter::Force,
         Limiter::Viscosity,
         Limiter::ErrorController,
+        Limiter::Capillary,
     ];
 
     /// The name in messages and progress lines: `cfl`, `force`, `viscosity`,
-    /// `error controller`.
+    /// `error controller`, `capillary`.
     pub fn name(self) -> &'static str {
         match self {
             Limiter::Cfl => "cfl",
             Limiter::Force => "force",
             Limiter::Viscosity => "viscosity",
             Limiter::ErrorController => "error controller",
+            Limiter::Capillary => "capillary",
         }
     }
 
     /// The stable number stored in a checkpoint header (0 cfl, 1 force, 2 viscosity, 3 error
-    /// controller).
+    /// controller, 4 capillary).
     pub fn code(self) -> u32 {
         match self {
             Limiter::Cfl => 0,
             Limiter::Force => 1,
             Limiter::Viscosity => 2,
             Limiter::ErrorController => 3,
+            Limiter::Capillary => 4,
         }
     }
 
@@ -79,6 +84,8 @@ pub enum Quantity {
     Acceleration,
     /// Its density over its fluid's viscosity (viscous limit).
     DensityViscosity,
+    /// Its support and the pair's density over σ (capillary limit).
+    DensityTension,
     /// Its position error (embedded error estimate).
     Position,
     /// Its velocity error.
@@ -95,6 +102,7 @@ impl Quantity {
             Quantity::SignalSpeed => "signal speed",
             Quantity::Acceleration => "acceleration",
             Quantity::DensityViscosity => "density/viscosity",
+            Quantity::DensityTension => "density h³/surface tension",
             Quantity::Position => "position",
             Quantity::Velocity => "velocity",
             Quantity::Energy => "u",
@@ -158,6 +166,16 @@ pub struct LimitInput<'a> {
     /// (`None`: all of fluid 0) and the (shear, bulk) viscosity per fluid. `None` for an
     /// inviscid scene.
     pub viscous: Option<Viscous<'a>>,
+    /// The capillary limit's data (`None` without surface tension).
+    pub capillary: Option<Capillary<'a>>,
+}
+
+/// The data of the capillary step limit.
+pub struct Capillary<'a> {
+    /// Density per particle.
+    pub rho: &'a [f64],
+    /// Fluid per particle (empty: one fluid).
+    pub fluid: &'a [u64],
 }
 
 /// The data of the viscous step limit.
@@ -170,21 +188,21 @@ pub struct Viscous<'a> {
     pub viscosity: &'a [(f64, f64)],
 }
 
-/// The three limits over one rank's particles, and the particle that set each.
+/// The four limits over one rank's particles, and the particle that set each.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LocalLimits {
-    /// CFL, force and viscous limit \[s\] (∞ where none applies).
-    pub dt: [f64; 3],
+    /// CFL, force, viscous and capillary limit \[s\] (∞ where none applies).
+    pub dt: [f64; 4],
     /// Store index of the particle that set each (0 where none did).
-    pub particle: [usize; 3],
+    pub particle: [usize; 4],
 }
 
 impl Default for LocalLimits {
     /// No limit yet: every step ∞.
     fn default() -> Self {
         LocalLimits {
-            dt: [f64::INFINITY; 3],
-            particle: [0; 3],
+            dt: [f64::INFINITY; 4],
+            particle: [0; 4],
         }
     }
 }
@@ -196,6 +214,7 @@ impl LocalLimits {
             Limiter::Cfl => 0,
             Limiter::Force => 1,
             Limiter::Viscosity => 2,
+            Limiter::Capillary => 3,
             Limiter::ErrorController => unreachable!("the error controller limits no pass"),
         }
     }
@@ -279,12 +298,12 @@ pub struct StepLimit {
 
 impl StepLimit {
     /// The limit from this rank's minima `local` and the minima over all ranks `global` (the
-    /// same on one rank): the viscous one if it is strictly the smallest, else the CFL one if
+    /// same on one rank): the capillary one if it is strictly the smallest, else the viscous one if it is strictly the smallest of the rest, else the CFL one if
     /// it is at most the force one, else the force one. The particle is named only on a rank
     /// whose own minimum is the global one (`usize::MAX` elsewhere).
-    pub fn choose(local: &LocalLimits, global: [f64; 3]) -> StepLimit {
+    pub fn choose(local: &LocalLimits, global: [f64; 4]) -> StepLimit {
         let m = global;
-        let [dt_c, dt_f, dt_v] = m;
+        let [dt_c, dt_f, dt_v, dt_s] = m;
         let here = |k: usize| {
             if local.dt[k] == m[k] {
                 local.particle[k]
@@ -292,7 +311,9 @@ impl StepLimit {
                 usize::MAX
             }
         };
-        let (dt, limiter, k, quantity) = if dt_v < dt_c.min(dt_f) {
+        let (dt, limiter, k, quantity) = if dt_s < dt_c.min(dt_f).min(dt_v) {
+            (dt_s, Limiter::Capillary, 3, Quantity::DensityTension)
+        } else if dt_v < dt_c.min(dt_f) {
             (dt_v, Limiter::Viscosity, 2, Quantity::DensityViscosity)
         } else if dt_c <= dt_f {
             (dt_c, Limiter::Cfl, 0, Quantity::SignalSpeed)
@@ -322,6 +343,7 @@ mod tests {
             (1, "force"),
             (2, "viscosity"),
             (3, "error controller"),
+            (4, "capillary"),
         ];
         for (l, (code, name)) in Limiter::ALL.into_iter().zip(want) {
             assert_eq!(l.code(), code);
@@ -329,7 +351,7 @@ mod tests {
             assert_eq!(l.to_string(), name);
             assert_eq!(Limiter::from_code(code), Some(l));
         }
-        assert_eq!(Limiter::from_code(4), None);
+        assert_eq!(Limiter::from_code(5), None);
     }
 
     fn input<'a>(cs: &'a [f64], a: &'a [Vec<f64>], h: f64) -> LimitInput<'a> {
@@ -342,6 +364,7 @@ mod tests {
             cfl: 0.5,
             force_factor: 0.25,
             viscous: None,
+            capillary: None,
         }
     }
 
@@ -351,16 +374,16 @@ mod tests {
         let a = vec![vec![0.0, 16.0, 1.0]];
         let loc = local_limits(&input(&cs, &a, 1.0));
         // cfl: 0.5 · 1 / c, smallest at c = 4; force: 0.25 √(1/|a|), smallest at |a| = 16
-        assert_eq!(loc.dt, [0.125, 0.0625, f64::INFINITY]);
-        assert_eq!(loc.particle, [1, 1, 0]);
+        assert_eq!(loc.dt, [0.125, 0.0625, f64::INFINITY, f64::INFINITY]);
+        assert_eq!(loc.particle, [1, 1, 0, 0]);
         let lim = StepLimit::choose(&loc, loc.dt);
         assert_eq!((lim.dt, lim.limiter), (0.0625, Limiter::Force));
         assert_eq!(lim.culprit.quantity, Quantity::Acceleration);
         // another rank's smaller force limit: named there, not here
-        let lim = StepLimit::choose(&loc, [0.125, 0.01, f64::INFINITY]);
+        let lim = StepLimit::choose(&loc, [0.125, 0.01, f64::INFINITY, f64::INFINITY]);
         assert_eq!(lim.culprit.particle, usize::MAX);
         // a tie between cfl and force goes to cfl; viscosity only when strictly smaller
-        let lim = StepLimit::choose(&loc, [0.0625, 0.0625, 0.0625]);
+        let lim = StepLimit::choose(&loc, [0.0625, 0.0625, 0.0625, 0.0625]);
         assert_eq!(lim.limiter, Limiter::Cfl);
         let visc = [(1.0, 0.5), (2.0, 8.0)];
         let rho = [1.0, 1.0, 4.0];

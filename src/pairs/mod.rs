@@ -430,6 +430,8 @@ pub struct Frame {
     pub eta: Vec<f64>,
     /// Renormalised density gradient per axis (δ-SPH with its gradient only).
     pub grad_rho: [Vec<f64>; 3],
+    /// Capillary stress Π per particle, D×D components row-major (surface tension only).
+    pub capillary: [Vec<f64>; 9],
 }
 
 impl Frame {
@@ -512,6 +514,7 @@ impl Frame {
                 .chain(&self.v)
                 .chain(&self.stress)
                 .chain(&self.grad_rho)
+                .chain(&self.capillary)
                 .chain([
                     &self.m,
                     &self.u,

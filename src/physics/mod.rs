@@ -69,6 +69,7 @@ pub mod pipeline;
 pub mod reference;
 pub mod sharp;
 pub mod summation;
+pub mod surface_tension;
 
 pub use crate::pairs::Frame;
 pub use force::ForceOut;
@@ -109,6 +110,9 @@ pub struct Physics {
     pub density_diffusion: Option<f64>,
     /// The scene's `[hydro]` keys as written, for a pass to read its own options.
     pub hydro: crate::config::Hydro,
+    /// σ per pair of fluids (`[[hydro.surface_tension]]`); `None` without surface tension (no
+    /// colour-gradient or capillary pass runs).
+    pub sigma: Option<surface_tension::SigmaTable>,
     /// Constant or variable support.
     pub smoothing: Smoothing,
     /// η = H/Δx for variable smoothing (H_i = η (m_i/ρ_i)^(1/d)).

@@ -45,6 +45,8 @@ pub enum Col {
     Eta,
     /// Renormalised density gradient, D components (δ-SPH's density diffusion).
     GradRho,
+    /// Capillary stress Π, D×D components (surface tension's colour-gradient pass).
+    Capillary,
 }
 
 /// A set of frame columns.

@@ -9,6 +9,7 @@ use super::multiphase::Multiphase;
 use super::pass::{Col, Cols, Pass};
 use super::sharp::NumberDensity;
 use super::summation::Summation;
+use super::surface_tension::{CapillaryForce, ColourGradient};
 use super::Physics;
 use crate::integrate::limits::{LimitInput, LocalLimits};
 
@@ -65,8 +66,10 @@ pipeline! {
     Summation: Summation,
     Gradient: Gradient,
     DensityGradient: DensityGradient,
+    ColourGradient: ColourGradient,
     Force: Force,
     Conductivity: Conductivity,
+    CapillaryForce: CapillaryForce,
 }
 
 /// The passes of a scene, in order.

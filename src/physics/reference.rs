@@ -301,6 +301,49 @@ pub fn evaluate(
             }
         }
     }
+    // surface tension (Hu & Adams 2006; Adami et al. 2010 eq. 15): for i of fluid k and each l
+    // with σ_kl > 0, ∇c^l_i = V_i⁻¹ Σ_{j∈l} (V_i² + V_j²) ρ_i/(ρ_i + ρ_j) ∇_iW_ij, then
+    // Π_i = Σ_l σ_kl (|∇c^l|²/d I − ∇c^l ⊗ ∇c^l)/|∇c^l|; the ghosts' mirrored (s_a s_b Π_ab)
+    let mut cap = vec![[0.0f64; 9]; nall];
+    if let Some(tab) = &phys.sigma {
+        for i in 0..n {
+            let ki = frame.fluid[i] as usize;
+            for l in 0..tab.nf {
+                let sigma = tab.get(ki, l);
+                if sigma <= 0.0 {
+                    continue;
+                }
+                let mut g = [0.0f64; 3];
+                for (j, dx, _, _, f) in support(frame, i) {
+                    if frame.fluid[j] as usize != l {
+                        continue;
+                    }
+                    let (vi, vj) = (frame.vol[i], frame.vol[j]);
+                    let ct = frame.rho[i] / (frame.rho[i] + frame.rho[j]);
+                    for a in 0..dim {
+                        g[a] += (vi * vi + vj * vj) * ct * f * dx[a] / vi;
+                    }
+                }
+                let g2: f64 = g.iter().map(|x| x * x).sum();
+                if g2 > 0.0 {
+                    for a in 0..dim {
+                        for b in 0..dim {
+                            let iso = if a == b { g2 / dim as f64 } else { 0.0 };
+                            cap[i][a * 3 + b] += sigma * (iso - g[a] * g[b]) / g2.sqrt();
+                        }
+                    }
+                }
+            }
+        }
+        for (g, &o) in ghost_of.iter().enumerate() {
+            let s = ghost_sign[g];
+            for a in 0..3 {
+                for b in 0..3 {
+                    cap[n + g][a * 3 + b] = s[a] * s[b] * cap[o as usize][a * 3 + b];
+                }
+            }
+        }
+    }
     let mut out = Reference {
         rho: frame.rho[..n].to_vec(),
         p: frame.p[..n].to_vec(),
@@ -372,6 +415,17 @@ pub fn evaluate(
                     let fa = vj * f * ta + lap * vij;
                     out.a[a][i] += fa / frame.rho[i];
                     out.du[i] -= 0.5 * fa * vij / frame.rho[i];
+                }
+            }
+            if phys.sigma.is_some() {
+                // m_i dv_i/dt += Σ_j (Π_i V_i² + Π_j V_j²)·∇_iW_ij
+                let (vi2, vj2) = (frame.vol[i] * frame.vol[i], frame.vol[j] * frame.vol[j]);
+                for a in 0..dim {
+                    let mut t = 0.0;
+                    for b in 0..dim {
+                        t += (cap[i][a * 3 + b] * vi2 + cap[j][a * 3 + b] * vj2) * f * dx[b];
+                    }
+                    out.a[a][i] += t / frame.m[i];
                 }
             }
             if let Some(ac) = phys.hydro.artificial_conductivity {

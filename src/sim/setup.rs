@@ -43,7 +43,14 @@ fn target_rho_of(sim: &Simulation) -> Vec<f64> {
     let mut bounds = Vec::new();
     let mut start = 0u64;
     for r in &sim.scene.regions {
-        let count: usize = r.counts(dim).iter().product();
+        let count = match &r.ball {
+            None => r.counts(dim).iter().product(),
+            Some(b) => lattice(r, dim)
+                .0
+                .iter()
+                .filter(|p| b.keeps(&p[..], dim))
+                .count(),
+        };
         // an acoustic wave's density, ρ0 (1 + A sin kx), is the target of its particles
         let wave = match r.perturbation {
             Some(Perturbation::AcousticWave { amplitude }) => amplitude,
@@ -134,7 +141,10 @@ fn region_particles(s: &Scene, loaded: &LoadedScene, lbox: &[f64], seeds: &mut S
             Some(Perturbation::Random { seed, .. }) => seed,
             _ => 0,
         });
-        for p in pts {
+        for p in pts
+            .into_iter()
+            .filter(|p| r.ball.as_ref().is_none_or(|b| b.keeps(p, dim)))
+        {
             let mut v = [0.0; 3];
             let mut dp = 0.0;
             let mut rho_f = 1.0;
@@ -255,6 +265,10 @@ impl Simulation {
             av: s.hydro.artificial_viscosity,
             density_diffusion: s.hydro.density_diffusion.map(|d| d.delta),
             hydro: s.hydro.clone(),
+            sigma: crate::physics::surface_tension::SigmaTable::new(
+                s.hydro.surface_tension.as_deref(),
+                &s.fluids.iter().map(|f| f.name.as_str()).collect::<Vec<_>>(),
+            ),
             smoothing: s.kernel.smoothing,
             eta,
             h_const: None,

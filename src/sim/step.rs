@@ -7,7 +7,9 @@
 use super::{Kind, Simulation};
 use crate::config::BoundaryKind;
 use crate::error::{Error, Result};
-use crate::integrate::limits::{Culprit, LimitInput, Limiter, StepLimit, Support, Viscous};
+use crate::integrate::limits::{
+    Capillary, Culprit, LimitInput, Limiter, StepLimit, Support, Viscous,
+};
 use crate::integrate::{self, Stages, System};
 use crate::particles::Field;
 use crate::physics::Pipeline;
@@ -95,6 +97,14 @@ impl Simulation {
             cfl: tcfg.cfl,
             force_factor: tcfg.force_factor,
             viscous,
+            capillary: self.eval.phys.sigma.as_ref().map(|_| Capillary {
+                rho: self.store.get(Field::Rho),
+                fluid: if self.store.has(Field::Fluid) {
+                    self.store.col(Field::Fluid).u64()
+                } else {
+                    &[]
+                },
+            }),
         });
         // over all ranks; the particle that set a limit is named only where it lives
         // (usize::MAX elsewhere)

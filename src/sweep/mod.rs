@@ -349,6 +349,16 @@ impl Evaluator {
                 },
             );
         }
+        for (c, col) in w.capillary.iter_mut().enumerate() {
+            zeroed(
+                col,
+                if cols.has(Col::Capillary) && c < ns {
+                    nall
+                } else {
+                    0
+                },
+            );
+        }
         w.eta.clear();
         if let (Some(visc), true) = (&self.phys.viscosity, cols.has(Col::Eta)) {
             let eta_of = |k: usize| -> f64 {

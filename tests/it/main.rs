@@ -22,5 +22,6 @@ mod sharp;
 mod sod;
 mod stability;
 mod study;
+mod surface_tension;
 mod util;
 mod viscosity;
