@@ -13,6 +13,10 @@ pub enum IntegratorKind {
     Midpoint,
     /// Shu–Osher strong-stability-preserving third order.
     SspRk3,
+    /// The same method in low-storage Shu–Osher form: one stage state and one derivative at a
+    /// time (about 64 bytes per particle less on a 2-D two-fluid scene); equal in exact
+    /// arithmetic, its results differ from `SspRk3`'s at round-off.
+    SspRk3LowStorage,
     /// Classical fourth order.
     Rk4,
     /// Bogacki–Shampine 3(2) embedded pair with error control.

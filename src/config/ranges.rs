@@ -41,7 +41,7 @@ impl IntegratorKind {
     pub fn cfl_stable(self) -> f64 {
         match self {
             IntegratorKind::Rk2 | IntegratorKind::Midpoint => 0.4,
-            IntegratorKind::SspRk3 => 1.3,
+            IntegratorKind::SspRk3 | IntegratorKind::SspRk3LowStorage => 1.3,
             IntegratorKind::Rk4 | IntegratorKind::Bs32 => 1.6,
         }
     }

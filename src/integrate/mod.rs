@@ -1,7 +1,7 @@
 //! Explicit Runge–Kutta methods as Butcher tableaux, and the step-size rules.
 //!
 //! * Heun (RK2) and explicit midpoint (Hairer, Nørsett & Wanner I, §II.1);
-//! * SSP-RK3 of Shu & Osher (1988);
+//! * SSP-RK3 of Shu & Osher (1988), by its weights or in low-storage form;
 //! * classical RK4;
 //! * Bogacki–Shampine 3(2) (Bogacki & Shampine 1989), embedded, with the standard controller
 //!   dt_new = dt · clamp(0.9 · err^(−1/3), 0.2, 5); a step with err > 1 is rejected and retried.
@@ -65,7 +65,11 @@ impl Tableau {
                 b: vec![1.0 / 6.0, 1.0 / 6.0, 2.0 / 3.0],
                 b_hat: None,
                 order: 3,
+                shu_osher: None,
+            },
+            IntegratorKind::SspRk3LowStorage => Tableau {
                 shu_osher: Some(vec![0.0, 0.75, 1.0 / 3.0]),
+                ..Tableau::of(IntegratorKind::SspRk3)
             },
             IntegratorKind::Rk4 => Tableau {
                 a: vec![vec![], vec![0.5], vec![0.0, 0.5], vec![0.0, 0.0, 1.0]],

@@ -85,6 +85,7 @@ fn convergence_orders() {
         (IntegratorKind::Rk2, 2.0),
         (IntegratorKind::Midpoint, 2.0),
         (IntegratorKind::SspRk3, 3.0),
+        (IntegratorKind::SspRk3LowStorage, 3.0),
         (IntegratorKind::Rk4, 4.0),
         (IntegratorKind::Bs32, 3.0),
     ] {
@@ -103,10 +104,11 @@ fn embedded_weights_are_consistent() {
     assert!((t.b.iter().sum::<f64>() - 1.0).abs() < 1e-15);
 }
 
-const ALL: [IntegratorKind; 5] = [
+const ALL: [IntegratorKind; 6] = [
     IntegratorKind::Rk2,
     IntegratorKind::Midpoint,
     IntegratorKind::SspRk3,
+    IntegratorKind::SspRk3LowStorage,
     IntegratorKind::Rk4,
     IntegratorKind::Bs32,
 ];
@@ -459,7 +461,7 @@ fn error_norm_scales_each_part_and_names_the_worst() {
 /// (positions from the stage velocities); the Shu–Osher form keeps no stage derivative.
 #[test]
 fn shu_osher_form_is_the_butcher_form_and_keeps_no_derivative() {
-    for kind in [IntegratorKind::Rk2, IntegratorKind::SspRk3] {
+    for kind in [IntegratorKind::Rk2, IntegratorKind::SspRk3LowStorage] {
         let t = Tableau::of(kind);
         let alpha = t.shu_osher.clone().expect("Shu–Osher form");
         // weights implied by the recursion: Y_s = α_s y0 + (1 − α_s)(Y_{s−1} + dt k_{s−1}),

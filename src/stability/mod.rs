@@ -46,6 +46,7 @@ pub fn integrator_name(k: IntegratorKind) -> &'static str {
         IntegratorKind::Rk2 => "rk2",
         IntegratorKind::Midpoint => "midpoint",
         IntegratorKind::SspRk3 => "ssp_rk3",
+        IntegratorKind::SspRk3LowStorage => "ssp_rk3_low_storage",
         IntegratorKind::Rk4 => "rk4",
         IntegratorKind::Bs32 => "bs32",
     }

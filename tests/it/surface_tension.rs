@@ -118,10 +118,14 @@ fn droplet_scene(set: &[String]) -> LoadedScene {
     load(&path, set).unwrap()
 }
 
-/// Diagnostic: the radial capillary acceleration of the droplet at t = 0 by radius.
+/// The capillary force's magnitude against its exact value: at t = 0 (no pressure jump yet) the
+/// capillary force on the droplet's upper half, Σ_{y > y_c} m a_y, is the stress's flux through
+/// the cut y = y_c: ∫ Π·(−ŷ) dx with Π = σ|∇c|(I/d − n̂n̂) and n̂ = ±x̂ where the cut crosses the
+/// interface, so −(σ/d) ∫|∇c| dx = −2σ/d over the two crossings (−1 here: σ = 1, d = 2; the
+/// (I − n̂n̂) form would give −2σ, the pressure taking up the difference inside the band).
+/// Measured −0.981 (−1.9 %) at 30 particles across; bound 5 %.
 #[test]
-#[ignore]
-fn droplet_force_profile() {
+fn droplet_capillary_pull_across_a_chord_is_two_sigma_over_d() {
     let l = droplet_scene(&[]);
     let mut on = Simulation::new(&l).unwrap();
     let mut l0 = l.clone();
@@ -130,39 +134,17 @@ fn droplet_force_profile() {
     let (mut o1, mut o0) = (RhsOutput::default(), RhsOutput::default());
     on.rhs(None, &mut o1);
     off.rhs(None, &mut o0);
-    let (x, y) = (on.store.get(Field::X), on.store.get(Field::Y));
+    let y = on.store.get(Field::Y);
     let m = on.store.get(Field::M);
-    let fl = on.store.col(Field::Fluid).u64();
-    let mut bins = vec![(0.0, 0.0, 0usize, 0usize); 40];
-    for i in 0..m.len() {
-        let (dx, dy) = (x[i] - 0.5, y[i] - 0.5);
-        let r = dx.hypot(dy);
-        let ar = ((o1.a[0][i] - o0.a[0][i]) * dx + (o1.a[1][i] - o0.a[1][i]) * dy) / r;
-        let k = ((r / 0.0125) as usize).min(39);
-        if fl[i] == 1 {
-            bins[k].0 += m[i] * ar;
-            bins[k].2 += 1;
-        } else {
-            bins[k].1 += m[i] * ar;
-            bins[k].3 += 1;
-        }
-    }
-    for (k, b) in bins.iter().enumerate() {
-        println!(
-            "r {:.4}: liquid Σ m a_r {:+.4e} ({}), gas {:+.4e} ({})",
-            (k as f64 + 0.5) * 0.0125,
-            b.0,
-            b.2,
-            b.1,
-            b.3
-        );
-    }
-    // total inward force over the half plane should be 2σ (the chord's pull): Σ over y>0.5 of m a_y
-    let mut fy = 0.0;
-    for i in 0..m.len() {
-        if y[i] > 0.5 {
-            fy += m[i] * (o1.a[1][i] - o0.a[1][i]);
-        }
-    }
-    println!("Σ_{{y>0.5}} m a_y = {fy:.4e} (the pull across the chord: −2σ = −2)");
+    let fy: f64 = (0..m.len())
+        .filter(|&i| y[i] > 0.5)
+        .map(|i| m[i] * (o1.a[1][i] - o0.a[1][i]))
+        .sum();
+    let sigma = l.scene.hydro.surface_tension.as_ref().unwrap()[0].sigma;
+    let want = -2.0 * sigma / 2.0;
+    println!(
+        "Σ_(y>0.5) m a_y = {fy:.4e} against −2σ/d = {want:.4e} ({:+.2} %, bound 5 %)",
+        100.0 * (fy / want - 1.0)
+    );
+    assert!((fy / want - 1.0).abs() < 0.05, "pull {fy} against {want}");
 }
