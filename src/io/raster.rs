@@ -73,32 +73,46 @@ impl Layer {
 }
 
 /// Merge the sparse layer `other` into `acc` (both in pixel order): at a pixel both draw, the
-/// larger key wins.
+/// larger key wins. In place: `acc` grows by `other`'s length and is filled from the back
+/// (the write position never passes the unread part of `acc`), so the merge holds no third
+/// buffer (rank 0's picture merge peaks at the merged layer plus the received one).
 pub fn merge_sparse(acc: &mut Vec<u64>, other: &[u64]) {
-    let mut out = Vec::with_capacity(acc.len() + other.len());
-    let (mut a, mut b) = (0, 0);
+    let na = acc.len();
+    acc.reserve_exact(other.len());
+    acc.resize(na + other.len(), 0);
     let px = |w: u64| w >> 24;
-    while a < acc.len() || b < other.len() {
-        let take_a = b >= other.len() || (a < acc.len() && px(acc[a]) < px(other[b]));
-        let take_b = a >= acc.len() || (b < other.len() && px(other[b]) < px(acc[a]));
-        if take_a {
-            out.extend_from_slice(&acc[a..a + 2]);
-            a += 2;
-        } else if take_b {
-            out.extend_from_slice(&other[b..b + 2]);
-            b += 2;
-        } else {
-            let win = if acc[a + 1] >= other[b + 1] {
-                &acc[a..a + 2]
-            } else {
-                &other[b..b + 2]
-            };
-            out.extend_from_slice(win);
-            a += 2;
-            b += 2;
-        }
+    // a, b: words of acc and other not yet placed; w: the next free word from the back
+    let (mut a, mut b, mut w) = (na, other.len(), na + other.len());
+    while b > 0 {
+        let (pa, pb) = (a.checked_sub(2).map(|i| px(acc[i])), px(other[b - 2]));
+        let pair = match pa {
+            Some(pa) if pa > pb => {
+                a -= 2;
+                [acc[a], acc[a + 1]]
+            }
+            Some(pa) if pa == pb => {
+                a -= 2;
+                b -= 2;
+                if acc[a + 1] >= other[b + 1] {
+                    [acc[a], acc[a + 1]]
+                } else {
+                    [other[b], other[b + 1]]
+                }
+            }
+            _ => {
+                b -= 2;
+                [other[b], other[b + 1]]
+            }
+        };
+        w -= 2;
+        acc[w..w + 2].copy_from_slice(&pair);
     }
-    *acc = out;
+    // what is left of acc lies below every placed word, in place already when nothing
+    // collided; otherwise close the gap of the collided pixels
+    if w > a {
+        acc.copy_within(w.., a);
+        acc.truncate(acc.len() - (w - a));
+    }
 }
 
 /// The pixels of a sparse layer of width `w`: (x, y, (r, g, b)).
@@ -144,6 +158,49 @@ mod tests {
             .find(|&(x, y, _)| (x, y) == (cx, cy))
             .unwrap();
         assert_eq!(got.2, (pts[k].1, 0, 255 - pts[k].1), "{v}");
+    }
+
+    #[test]
+    fn in_place_merge_is_the_merge_of_pixel_maps() {
+        use std::collections::BTreeMap;
+        // layers as maps pixel -> (key, colour); the merge keeps the larger key per pixel
+        let layer = |seed: u64, n: usize, span: u64| -> Vec<u64> {
+            let mut s = seed;
+            let mut m = BTreeMap::new();
+            for _ in 0..n {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let (p, k) = ((s >> 33) % span, (s >> 13) % 1000 + 1);
+                m.insert(p, ((p << 24) | (k & 0xff_ffff), k));
+            }
+            m.values().flat_map(|&(w, k)| [w, k]).collect()
+        };
+        let naive = |a: &[u64], b: &[u64]| -> Vec<u64> {
+            let mut m: BTreeMap<u64, (u64, u64)> = BTreeMap::new();
+            for p in a.chunks_exact(2).chain(b.chunks_exact(2)) {
+                let e = m.entry(p[0] >> 24).or_insert((p[0], p[1]));
+                if p[1] > e.1 {
+                    *e = (p[0], p[1]);
+                }
+            }
+            m.values().flat_map(|&(w, k)| [w, k]).collect()
+        };
+        for (na, nb, span) in [
+            (0, 50, 100),
+            (50, 0, 100),
+            (0, 0, 10),
+            (300, 200, 400),
+            (40, 400, 90),
+        ] {
+            let (a, b) = (
+                layer(na as u64 + 1, na, span),
+                layer(nb as u64 + 7, nb, span),
+            );
+            let mut got = a.clone();
+            merge_sparse(&mut got, &b);
+            assert_eq!(got, naive(&a, &b), "{na} {nb} {span}");
+        }
     }
 
     #[test]
