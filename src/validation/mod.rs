@@ -1,6 +1,8 @@
 //! Reference solutions and error norms.
 //!
 //! * [`capillary`]: the 2-D drop's mode-n oscillation and the capillary wave (Lamb 1932).
+//! * [`prosperetti`]: the viscous two-fluid capillary wave's initial-value solution
+//!   (Prosperetti 1981).
 //! * [`rayleigh_plateau`]: the growth rate of a liquid column's capillary instability
 //!   (Rayleigh 1878, with an ambient fluid) and the flow that starts its growing mode.
 //! * [`riemann`]: the exact Riemann solver for ideal gases (Toro ch. 4).
@@ -9,6 +11,7 @@
 //! * [`stiffened_riemann`]: the exact Riemann solver for two stiffened gases (Toro ch. 4 in p + p∞).
 
 pub mod capillary;
+pub mod prosperetti;
 pub mod rayleigh_plateau;
 pub mod riemann;
 pub mod sedov;

@@ -8,8 +8,10 @@
 #[path = "capillary_measure.rs"]
 mod capillary_measure;
 
-use capillary_measure::{measure, row, Measured};
+use capillary_measure::{measure, period_and_decay, row, scene, Measured};
 use jetsph::config::load;
+use jetsph::config::Perturbation;
+use jetsph::validation::prosperetti::CapillaryWave;
 use std::path::Path;
 
 /// The acceptance of both quick tests: the period within 5 % of the exact one and the first
@@ -58,6 +60,89 @@ fn capillary_wave_period_matches_lamb() {
     let m = measure("capillary_wave", &[], 2.6);
     println!("{}", row("wave, 40 a wavelength", &m));
     assert_period_and_amplitude(&m);
+}
+
+/// The capillary wave (40 a wavelength, 2.6 periods) against Prosperetti's (1981) viscous
+/// initial-value solution for the same start (a0 = 0, interface speed A, deep layers: kh = π
+/// here, whose coth is 1.0037): the solution sampled at the run's own times goes through the
+/// same crossing and extremum fits. With the scene's ν (measured: period +3.58 % of
+/// Prosperetti's 0.4248, decay 2.01 against 0.465, 4.33 ×, RMS difference 0.316 of the peak)
+/// and with ten times it (decay 5.69 against 2.68, 2.12 ×; RMS 0.167; the period, −13.6 %, from
+/// crossings of a signal damped below the noise, is not held). The SPH wave damps several times
+/// faster than viscosity alone (docs/capillary.md); the bounds hold the period within 5 %, the
+/// damping at least the physical one and at most 1.25 × the measured ratio, and the RMS
+/// difference within 1.25 × the measured one.
+#[test]
+fn capillary_wave_against_prosperetti() {
+    // (tag, overrides, period bound (None: not held), decay ratio bound, RMS bound)
+    for (tag, set, period_tol, ratio_max, rms_max) in [
+        ("ν = 0.005 (the scene)", vec![], Some(0.05), 5.4, 0.40),
+        (
+            "ν = 0.05",
+            vec![
+                "fluids.0.viscosity.shear = 0.005",
+                "fluids.1.viscosity.shear = 0.05",
+            ],
+            None,
+            2.65,
+            0.21,
+        ),
+    ] {
+        let l = scene("capillary_wave", &set);
+        let s = &l.scene;
+        let (r1, r2) = (s.regions[0].rho, s.regions[1].rho);
+        let liquid = s
+            .fluids
+            .iter()
+            .find(|f| f.name == s.regions[0].fluid)
+            .unwrap();
+        let nu = liquid.viscosity.as_ref().map_or(0.0, |v| v.shear) / r1;
+        let sigma = s.hydro.surface_tension.as_ref().unwrap()[0].sigma;
+        let k = 2.0 * std::f64::consts::PI / (s.domain.max[0] - s.domain.min[0]);
+        let Some(Perturbation::CapillaryWave { amplitude, .. }) = s.regions[0].perturbation else {
+            panic!("capillary_wave perturbation");
+        };
+        let w = CapillaryWave::new(r1, r2, nu, sigma, k, 0.0, amplitude);
+        let m = measure("capillary_wave", &set, 2.6);
+        let ts: Vec<f64> = m.series.iter().map(|p| p.0).collect();
+        let exact: Vec<f64> = ts.iter().map(|&t| w.amplitude(t)).collect();
+        let (pe, ge) = period_and_decay("prosperetti", &ts, &exact);
+        let peak = exact.iter().fold(0.0f64, |p, a| p.max(a.abs()));
+        let rms = (m
+            .series
+            .iter()
+            .zip(&exact)
+            .map(|(a, b)| (a.1 - b).powi(2))
+            .sum::<f64>()
+            / exact.len() as f64)
+            .sqrt();
+        let s = w.normal_mode();
+        println!(
+            "{tag}: period {:.4} vs Prosperetti {pe:.4} ({:+.2} %; normal mode {:.4}), decay {:.3} vs {ge:.3} (normal mode {:.3}; ratio {:.2}), RMS difference {:.3} of the peak {peak:.4}, {} steps, {:.1} s",
+            m.period,
+            100.0 * (m.period / pe - 1.0),
+            2.0 * std::f64::consts::PI / s.im,
+            m.decay,
+            -s.re,
+            m.decay / ge,
+            rms / peak,
+            m.steps,
+            m.wall
+        );
+        if let Some(tol) = period_tol {
+            assert!(
+                (m.period / pe - 1.0).abs() < tol,
+                "{tag}: period {} vs {pe}",
+                m.period
+            );
+        }
+        let ratio = m.decay / ge;
+        assert!(
+            (1.0..ratio_max).contains(&ratio),
+            "{tag}: decay ratio {ratio}"
+        );
+        assert!(rms / peak < rms_max, "{tag}: RMS difference {}", rms / peak);
+    }
 }
 
 /// Bad perturbation keys are refused with the key and the reason: a capillary wave without

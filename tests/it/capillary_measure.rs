@@ -160,41 +160,8 @@ pub fn measure(name: &str, set: &[&str], periods: f64) -> Measured {
             amps.push(amplitude(&sim, mode, liquid));
         }
         let wall = start.elapsed().as_secs_f64();
-        let c = zero_crossings(&ts, &amps);
-        println!("{name}: zero crossings at {c:.4?}");
-        assert!(c.len() >= 2, "{name}: only {} zero crossings", c.len());
-        // least-squares slope of t_j against j
-        let n = c.len() as f64;
-        let jm = (n - 1.0) / 2.0;
-        let tm = c.iter().sum::<f64>() / n;
-        let (mut num, mut den) = (0.0, 0.0);
-        for (j, t) in c.iter().enumerate() {
-            num += (j as f64 - jm) * (t - tm);
-            den += (j as f64 - jm).powi(2);
-        }
-        let period = 2.0 * num / den;
+        let (period, decay) = period_and_decay(name, &ts, &amps);
         let peak = amps.iter().fold(0.0f64, |p, a| p.max(a.abs()));
-        // the extrema: the largest |a| before the first crossing and between crossings
-        let mut ext = Vec::new();
-        let mut lo = 0.0;
-        for &hi in &c {
-            let (mut tb, mut ab) = (0.0, 0.0f64);
-            for k in 0..ts.len() {
-                if ts[k] > lo && ts[k] < hi && amps[k].abs() > ab {
-                    (tb, ab) = (ts[k], amps[k].abs());
-                }
-            }
-            ext.push((tb, ab.ln()));
-            lo = hi;
-        }
-        let (n, xm) = (
-            ext.len() as f64,
-            ext.iter().map(|e| e.0).sum::<f64>() / ext.len() as f64,
-        );
-        let ym = ext.iter().map(|e| e.1).sum::<f64>() / n;
-        let sxy: f64 = ext.iter().map(|e| (e.0 - xm) * (e.1 - ym)).sum();
-        let sxx: f64 = ext.iter().map(|e| (e.0 - xm).powi(2)).sum();
-        let decay = -sxy / sxx;
         Measured {
             decay,
             period,
@@ -207,6 +174,46 @@ pub fn measure(name: &str, set: &[&str], periods: f64) -> Measured {
             wall,
         }
     })
+}
+
+/// The period (twice the least-squares slope of the zero crossings' times against their index)
+/// and the decay rate γ (the least-squares slope of −ln|a| at the extrema between crossings)
+/// of a sampled series.
+pub fn period_and_decay(name: &str, ts: &[f64], amps: &[f64]) -> (f64, f64) {
+    let c = zero_crossings(ts, amps);
+    println!("{name}: zero crossings at {c:.4?}");
+    assert!(c.len() >= 2, "{name}: only {} zero crossings", c.len());
+    // least-squares slope of t_j against j
+    let n = c.len() as f64;
+    let jm = (n - 1.0) / 2.0;
+    let tm = c.iter().sum::<f64>() / n;
+    let (mut num, mut den) = (0.0, 0.0);
+    for (j, t) in c.iter().enumerate() {
+        num += (j as f64 - jm) * (t - tm);
+        den += (j as f64 - jm).powi(2);
+    }
+    let period = 2.0 * num / den;
+    // the extrema: the largest |a| before the first crossing and between crossings
+    let mut ext = Vec::new();
+    let mut lo = 0.0;
+    for &hi in &c {
+        let (mut tb, mut ab) = (0.0, 0.0f64);
+        for k in 0..ts.len() {
+            if ts[k] > lo && ts[k] < hi && amps[k].abs() > ab {
+                (tb, ab) = (ts[k], amps[k].abs());
+            }
+        }
+        ext.push((tb, ab.ln()));
+        lo = hi;
+    }
+    let (n, xm) = (
+        ext.len() as f64,
+        ext.iter().map(|e| e.0).sum::<f64>() / ext.len() as f64,
+    );
+    let ym = ext.iter().map(|e| e.1).sum::<f64>() / n;
+    let sxy: f64 = ext.iter().map(|e| (e.0 - xm) * (e.1 - ym)).sum();
+    let sxx: f64 = ext.iter().map(|e| (e.0 - xm).powi(2)).sum();
+    (period, -sxy / sxx)
 }
 
 /// Prints one row: the run, its period against the exact one, its amplitude, its cost.
