@@ -84,11 +84,12 @@ pub const PAUSE_ENV: &str = "JETSPH_TEST_CKPT_PAUSE_MS";
 
 /// Keys `jetsph resume --set` accepts (a trailing `.` takes the whole table): they change when
 /// the run stops and what it writes, not the equations.
-pub const RESUME_KEYS: [&str; 5] = [
+pub const RESUME_KEYS: [&str; 6] = [
     "time.t_end",
     "time.max_steps",
     "output.",
     "run.threads",
+    "run.rank_grid",
     "checkpoint.",
 ];
 
@@ -124,6 +125,7 @@ pub fn physics_toml(s: &Scene) -> String {
     c.output = Output::default();
     c.run.threads = 0;
     c.run.balance_interval = 0;
+    c.run.rank_grid = None;
     c.checkpoint = CheckpointConfig::default();
     c.resolved_toml()
 }

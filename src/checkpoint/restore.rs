@@ -5,7 +5,7 @@
 use super::format::{fault, Header, FLAG_DT_CTRL};
 use super::Checkpoint;
 use crate::config::LoadedScene;
-use crate::domain::{Comm, Decomp};
+use crate::domain::{Comm, Cuts, Decomp};
 use crate::error::{Fault, Result};
 use crate::integrate::limits::Limiter;
 use crate::particles::{ElemType, Field, ParticleStore, FIELDS};
@@ -69,20 +69,10 @@ pub(super) fn restore_own(
 ) -> Result<Simulation> {
     let local = local_restore(loaded, ck).and_then(|mut sim| {
         if let Some(c) = comm.as_ref().filter(|c| c.size() > 1) {
-            let cuts = ck.f64s("dec.cuts")?;
-            if cuts.len() != c.size() + 1 {
-                return Err(fault(
-                    &ck.path,
-                    Fault::Format(format!(
-                        "section `dec.cuts` has {} cuts for {} ranks",
-                        cuts.len(),
-                        c.size()
-                    )),
-                ));
-            }
+            let cuts = piece_cuts(ck, c.size())?;
             let counts = ck.u64s("dec.counts")?;
-            let mut dc = Decomp::new(c.clone(), loaded.scene.run.balance_interval);
-            dc.cuts = cuts.to_vec();
+            let mut dc = Decomp::new(c.clone(), loaded.scene.run.balance_interval, cuts.grid);
+            dc.cuts = cuts;
             dc.counts = counts
                 .iter()
                 .take(sim.store.len())
@@ -95,6 +85,55 @@ pub(super) fn restore_own(
     let mut sim = agree(comm.as_deref(), local, &ck.path)?;
     sim.nozzle_slots = nozzle_slots(comm.as_deref(), &sim.store);
     Ok(sim)
+}
+
+/// The rank grid a piece of a set was written with (`dec.grid`; slabs without it, as in the
+/// sets written before the grid).
+pub(super) fn piece_grid(ck: &Checkpoint, size: usize) -> [usize; 3] {
+    match ck.u64s("dec.grid") {
+        Ok(&[a, b, c]) => [a as usize, b as usize, c as usize],
+        _ => [size, 1, 1],
+    }
+}
+
+/// The cuts of the rank grid a piece of a set continues with on `size` ranks: `dec.cuts`
+/// along x, and for a grid `dec.cuts_y`, `dec.cuts_z`, each checked against the grid.
+fn piece_cuts(ck: &Checkpoint, size: usize) -> Result<Cuts> {
+    let grid = piece_grid(ck, size);
+    let [px, py, pz] = grid;
+    let bad = |why: String| fault(&ck.path, Fault::Format(why));
+    if px * py * pz != size {
+        return Err(bad(format!(
+            "section `dec.grid` is {grid:?}, not a grid of {size} ranks"
+        )));
+    }
+    let mut cuts = Cuts::open(grid);
+    for (name, want, dst) in [
+        ("dec.cuts", px + 1, &mut cuts.x),
+        (
+            "dec.cuts_y",
+            if py > 1 { px * (py + 1) } else { 0 },
+            &mut cuts.y,
+        ),
+        (
+            "dec.cuts_z",
+            if pz > 1 { px * py * (pz + 1) } else { 0 },
+            &mut cuts.z,
+        ),
+    ] {
+        if want == 0 {
+            continue;
+        }
+        let c = ck.f64s(name)?;
+        if c.len() != want {
+            return Err(bad(format!(
+                "section `{name}` has {} cuts for the rank grid {grid:?} (want {want})",
+                c.len()
+            )));
+        }
+        *dst = c.to_vec();
+    }
+    Ok(cuts)
 }
 
 /// `local` on every rank if it succeeded on every rank (collective over `comm`); otherwise

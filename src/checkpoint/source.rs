@@ -237,9 +237,20 @@ impl Source {
             Source::File(c) => super::restore(loaded, c),
             Source::Set(s) => {
                 check_scene_of(&s.meta_path, &s.scene_toml, &loaded.scene, &loaded.file)?;
+                // the writer's rank count and rank grid: each rank its own piece; another
+                // count or grid (`run.rank_grid` changed on resume): decomposed anew
+                let size = comm.as_ref().map_or(1, |c| c.size());
+                let grid = crate::domain::resolve_grid(
+                    loaded.scene.run.rank_grid.as_deref(),
+                    size,
+                    loaded.scene.dim(),
+                )
+                .map_err(|why| crate::Error::config(&loaded.file, "run.rank_grid", why))?;
                 match &s.own {
-                    Some(own) => super::restore::restore_own(loaded, own, comm),
-                    None => super::spread::restore_spread(loaded, s, comm),
+                    Some(own) if size == 1 || super::restore::piece_grid(own, size) == grid => {
+                        super::restore::restore_own(loaded, own, comm)
+                    }
+                    _ => super::spread::restore_spread(loaded, s, comm, grid),
                 }
             }
         }

@@ -6,10 +6,11 @@
 //!    x and pair-count columns of pieces r, r + P, r + 2P, … (P ranks now) into the balancing
 //!    histogram ([`crate::domain::cuts_of_weights`]: weight = the piece's pair count of the
 //!    last right-hand side plus [`crate::domain::WORK_OVERHEAD`]), summed over ranks: the
-//!    cuts a balancing pass would set.
-//! 2. **Rows.** Each rank reads, of every piece whose x extent meets its slab, the x column
-//!    to count its particles, allocates its store once, and then copies its rows, column by
-//!    column, in chunks of [`CHUNK_ROWS`].
+//!    cuts a balancing pass would set. A rank grid (`run.rank_grid`) streams the positions
+//!    once more per cut axis ([`crate::domain::grid_cuts`]).
+//! 2. **Rows.** Each rank reads, of every piece whose x extent meets its block's, the
+//!    positions to count its particles, allocates its store once, and then copies its rows,
+//!    column by column, in chunks of [`CHUNK_ROWS`].
 //! 3. **Sums.** The running sums (injected mass, budget) of the old ranks, from the manifest,
 //!    are added in rank order on rank 0 (the others start from zero, as in a fresh run); the
 //!    next id is their maximum.
@@ -25,9 +26,9 @@ use super::piece::PieceFile;
 use super::restore::{agree, apply_header, check_columns, nozzle_slots};
 use super::source::SetSource;
 use crate::config::LoadedScene;
-use crate::domain::{cuts_of_weights, Comm, Decomp, SerialComm, WORK_OVERHEAD};
+use crate::domain::{grid_cuts, Comm, Decomp, SerialComm, WORK_OVERHEAD};
 use crate::error::Result;
-use crate::particles::{ElemType, ParticleStore};
+use crate::particles::{ElemType, Field, ParticleStore};
 use crate::sim::Simulation;
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -57,10 +58,14 @@ impl Opened<'_> {
     }
 }
 
-/// Call `f(first, x, counts)` for each chunk of piece `p`'s rows: their x and their pair counts
-/// (the piece's mean count where it has none: particles released after its last right-hand
-/// side).
-fn chunks(p: &PieceFile, mut f: impl FnMut(usize, &[f64], &[u32]) -> Result<()>) -> Result<()> {
+/// Call `f(first, pos, counts)` for each chunk of piece `p`'s rows: their positions along the
+/// first `axes` axes and their pair counts (the piece's mean count where it has none:
+/// particles released after its last right-hand side).
+fn chunks(
+    p: &PieceFile,
+    axes: usize,
+    mut f: impl FnMut(usize, &[&[f64]], &[u32]) -> Result<()>,
+) -> Result<()> {
     let n = p.header.particles as usize;
     let nc = p
         .section("dec.counts")
@@ -77,12 +82,15 @@ fn chunks(p: &PieceFile, mut f: impl FnMut(usize, &[f64], &[u32]) -> Result<()>)
         a = b;
     }
     let mean = if nc > 0 { (sum / nc as u64) as u32 } else { 0 };
-    let mut x = vec![0.0f64; buf.len()];
+    let mut x = vec![vec![0.0f64; buf.len()]; axes];
     let mut counts = vec![0u32; buf.len()];
     let mut a = 0;
     while a < n {
         let b = (a + CHUNK_ROWS).min(n);
-        p.words("col.x", a, bytemuck::cast_slice_mut(&mut x[..b - a]))?;
+        for (d, xd) in x.iter_mut().enumerate() {
+            let name = format!("col.{}", Field::pos(d).name());
+            p.words(&name, a, bytemuck::cast_slice_mut(&mut xd[..b - a]))?;
+        }
         counts[..b - a].fill(mean);
         if a < nc {
             let e = b.min(nc);
@@ -91,18 +99,30 @@ fn chunks(p: &PieceFile, mut f: impl FnMut(usize, &[f64], &[u32]) -> Result<()>)
                 *c = w as u32;
             }
         }
-        f(a, &x[..b - a], &counts[..b - a])?;
+        let cols: Vec<&[f64]> = x.iter().map(|c| &c[..b - a]).collect();
+        f(a, &cols, &counts[..b - a])?;
         a = b;
     }
     Ok(())
 }
 
+/// Row `i` of a chunk's positions (unused axes 0).
+fn point(x: &[&[f64]], i: usize) -> [f64; 3] {
+    let mut p = [0.0; 3];
+    for (c, col) in p.iter_mut().zip(x) {
+        *c = col[i];
+    }
+    p
+}
+
 /// Decompose the set `set` anew over the ranks of `comm` (`None`: this process alone, which
-/// then reads every piece) and return this rank's simulation. Collective over `comm`.
+/// then reads every piece) as the rank grid `grid`, and return this rank's simulation.
+/// Collective over `comm`.
 pub(super) fn restore_spread(
     loaded: &LoadedScene,
     set: &SetSource,
     comm: Option<Arc<dyn Comm>>,
+    grid: [usize; 3],
 ) -> Result<Simulation> {
     let serial = SerialComm;
     let c: &dyn Comm = comm.as_deref().unwrap_or(&serial);
@@ -125,30 +145,39 @@ pub(super) fn restore_spread(
         .map(|p| p.x_max)
         .fold(f64::NEG_INFINITY, f64::max);
     let mut failed = Ok(());
-    let cuts = cuts_of_weights(c, size, (lo, hi), |hist, bin| {
+    // slabs read x only; a grid every axis of the scene
+    let axes = if grid[1] * grid[2] == 1 {
+        1
+    } else {
+        loaded.scene.dim()
+    };
+    let cuts = grid_cuts(c, grid, (lo, hi), |add| {
         for k in (me..ranks).step_by(size) {
-            if m.pieces[k].particles == 0 {
+            if m.pieces[k].particles == 0 || failed.is_err() {
                 continue;
             }
             let r = opened.get(k).and_then(|p| {
-                chunks(p, |_, x, w| {
-                    for (&xi, &wi) in x.iter().zip(w) {
-                        hist[bin(xi)] += wi as f64 + WORK_OVERHEAD;
+                chunks(p, axes, |_, x, w| {
+                    for (i, &wi) in w.iter().enumerate() {
+                        add(point(x, i), wi as f64 + WORK_OVERHEAD);
                     }
                     Ok(())
                 })
             });
             if r.is_err() {
                 failed = r;
-                return;
             }
         }
     });
-    let mut dc = Decomp::new(comm.clone().unwrap_or_else(|| Arc::new(SerialComm)), 0);
+    let mut dc = Decomp::new(
+        comm.clone().unwrap_or_else(|| Arc::new(SerialComm)),
+        0,
+        grid,
+    );
     dc.cuts = cuts;
-    // 2. this rank's rows, from the pieces whose x extent meets its slab
+    // 2. this rank's rows, from the pieces whose x extent meets its block's
     let local = failed.and_then(|()| {
-        let (lo, hi) = (dc.cuts[me], dc.cuts[me + 1]);
+        let (lo, hi) = dc.cuts.block(me)[0];
         let mine: Vec<usize> = (0..ranks)
             .filter(|&k| {
                 let p = &m.pieces[k];
@@ -161,8 +190,10 @@ pub(super) fn restore_spread(
         for &k in &mine {
             let p = opened.get(k)?;
             check_columns(&p.path, &fields, p.sections.iter().map(|s| s.name()))?;
-            chunks(p, |_, x, _| {
-                n += x.iter().filter(|&&xi| dc.owner(xi) == me).count();
+            chunks(p, axes, |_, x, w| {
+                n += (0..w.len())
+                    .filter(|&i| dc.owner(point(x, i)) == me)
+                    .count();
                 Ok(())
             })?;
         }
@@ -173,15 +204,15 @@ pub(super) fn restore_spread(
         let mut sel: Vec<usize> = Vec::with_capacity(CHUNK_ROWS);
         for &k in &mine {
             let p = opened.get(k)?;
-            chunks(p, |a, x, w| {
+            chunks(p, axes, |a, x, w| {
                 sel.clear();
-                sel.extend((0..x.len()).filter(|&i| dc.owner(x[i]) == me));
+                sel.extend((0..w.len()).filter(|&i| dc.owner(point(x, i)) == me));
                 if sel.is_empty() {
                     return Ok(());
                 }
                 counts.extend(sel.iter().map(|&i| w[i]));
                 for &f in &fields {
-                    let buf = &mut col[..x.len()];
+                    let buf = &mut col[..w.len()];
                     p.words(&format!("col.{}", f.name()), a, buf)?;
                     match f.info().elem {
                         ElemType::F64 => {

@@ -52,15 +52,16 @@ pub struct State<'a> {
 }
 
 /// What a rank's piece of a per-rank checkpoint set adds: its rank and the decomposition it
-/// continues with (sections `dec.cuts` and `dec.counts`).
+/// continues with (sections `dec.cuts` and `dec.counts`; a rank grid adds `dec.grid` and its
+/// inner cuts `dec.cuts_y`, `dec.cuts_z`).
 #[derive(Clone, Copy, Debug)]
 pub struct PieceOf<'a> {
     /// This rank.
     pub rank: u32,
     /// Ranks of the run.
     pub ranks: u32,
-    /// The slab cuts (`ranks + 1`, ±∞ at the ends).
-    pub cuts: &'a [f64],
+    /// The cuts of the rank grid.
+    pub cuts: &'a crate::domain::Cuts,
     /// Pair-segment length of each particle (store order, possibly fewer than the
     /// particles) in the last right-hand side: the next balancing's weights.
     pub counts: &'a [u32],
@@ -177,13 +178,26 @@ pub(super) fn write_file(path: &Path, st: &State, pause: Option<Duration>) -> Re
         .piece
         .map(|p| p.counts.iter().map(|&c| c as u64).collect())
         .unwrap_or_default();
+    let grid: Vec<u64> = st
+        .piece
+        .map(|p| p.cuts.grid.iter().map(|&g| g as u64).collect())
+        .unwrap_or_default();
     if let Some(p) = &st.piece {
         secs.push((
             "dec.cuts".into(),
             1,
-            p.cuts.len() as u64,
-            bytemuck::cast_slice(p.cuts),
+            p.cuts.x.len() as u64,
+            bytemuck::cast_slice(&p.cuts.x),
         ));
+        if !p.cuts.is_slabs() {
+            // the grid and its inner cuts (slabs write none: their pieces stay as before)
+            secs.push(("dec.grid".into(), 2, 3, bytemuck::cast_slice(&grid)));
+            for (name, c) in [("dec.cuts_y", &p.cuts.y), ("dec.cuts_z", &p.cuts.z)] {
+                if !c.is_empty() {
+                    secs.push((name.into(), 1, c.len() as u64, bytemuck::cast_slice(c)));
+                }
+            }
+        }
         secs.push((
             "dec.counts".into(),
             2,

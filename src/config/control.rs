@@ -187,6 +187,11 @@ pub struct Run {
     /// not depend on it.
     #[serde(default = "default_balance_interval")]
     pub balance_interval: u64,
+    /// Decomposed runs: the rank grid, blocks along x, y (and z) whose product is the rank
+    /// count (`[2, 2]`: 2 x slabs of 2 y blocks each); absent: slabs along x. Results do not
+    /// depend on it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rank_grid: Option<Vec<usize>>,
 }
 
 fn is_default<T: Default + PartialEq>(v: &T) -> bool {
@@ -206,6 +211,7 @@ impl Default for Run {
             pair_arithmetic: PairArithmeticChoice::default(),
             window_slabs: None,
             balance_interval: default_balance_interval(),
+            rank_grid: None,
         }
     }
 }

@@ -21,6 +21,7 @@
 //! | `output.snapshot_interval` | | > t_end − t_start | only the first and last are written |
 //! | `validation.error_range` | outside the domain | | the norm is over particles |
 //! | `nozzles[k].center` | opening outside the wall | | no particle enters |
+//! | `run.rank_grid` | not 1 to `scene.dimension` counts ≥ 1; at the start of a decomposed run, a product other than the rank count ([`crate::domain::resolve_grid`]) | | a block per rank |
 //! | `run.lane`, `run.pair_precision`, `run.pair_arithmetic` | a name not in `scalar`/`f64x4`/`f64x8`, `f64`/`f32`, `f64`/`f32` (refused when parsed) | | the lanes and precisions compiled in |
 //! | `regions[k].rho`, `nozzles[k].rho`, `fluids[k].eos.temperature` | off a tabulated EOS (`off_table = "error"`) | off the table (`"clamp"`, `"extrapolate"`) | the run stops / clamps or extrapolates |
 

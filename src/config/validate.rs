@@ -505,6 +505,15 @@ pub fn validate(s: &Scene) -> Check {
     if s.run.window_slabs == Some(0) {
         return err("run.window_slabs", "must be at least 1");
     }
+    if let Some(g) = &s.run.rank_grid {
+        // the rank count is checked when the run starts (crate::domain::resolve_grid)
+        if g.is_empty() || g.len() > dim || g.contains(&0) {
+            return err(
+                "run.rank_grid",
+                format!("must be 1 to {dim} block counts >= 1 (x first), one per axis of the {dim}-D scene, got {g:?}"),
+            );
+        }
+    }
     // periodic axes need at least 3 cells of the largest support (minimum image, 3^d cells)
     let h = s.max_support();
     for a in 0..dim {

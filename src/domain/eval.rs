@@ -2,28 +2,29 @@
 //! the stencil depth of its own, evaluates owned and halo particles together in the global
 //! order, and keeps the owned results.
 
-use super::{halo_lists, Decomp};
+use super::{halo_lists, Decomp, RankBox};
 use crate::physics::{Col, Pipeline};
 use crate::sweep::{Evaluator, RhsInput, RhsOutput};
 
 /// Evaluate the right-hand side of this rank's particles `inp` (store order, keys in
 /// `dc.keys`): receive the halo, order owned and halo particles by (key, id), evaluate all of
-/// them and keep the owned results in `out`. `extents` are all ranks' x ranges for this
+/// them and keep the owned results in `out`. `extents` are all ranks' boxes for this
 /// evaluation, `h_max` the largest support of all ranks. Collective.
 pub(crate) fn eval_distributed(
     eval: &mut Evaluator,
     dc: &mut Decomp,
     ids: &[u64],
     inp: &RhsInput,
-    extents: &[(f64, f64)],
+    extents: &[RankBox],
     h_max: f64,
     out: &mut RhsOutput,
 ) {
     let dim = eval.phys.dim;
     let n = inp.m.len();
     let depth = eval.stencil_passes() as f64 * h_max * (1.0 + 1e-9);
-    let period = eval.geo.periodic[0].then_some(eval.geo.length[0]);
-    let lists = halo_lists(dc.comm.rank(), inp.x[0], extents, depth, period);
+    let period: [Option<f64>; 3] =
+        std::array::from_fn(|d| (d < dim && eval.geo.periodic[d]).then_some(eval.geo.length[d]));
+    let lists = halo_lists(dc.comm.rank(), &inp.x[..dim], extents, depth, period);
     // the halo sends the input columns the pipeline's passes read: positions (the pair search),
     // velocities, mass and u (every scene's force pass and EOS), the fluid where a pass reads
     // it, H where it varies, and the evolved density or volume

@@ -25,12 +25,14 @@
 
 pub mod comm;
 mod eval;
+mod grid;
 
 pub(crate) use eval::eval_distributed;
 
 #[cfg(feature = "mpi")]
 pub use comm::MpiComm;
 pub use comm::{Comm, SerialComm};
+pub use grid::{balanced_grid, grid_cuts, resolve_grid, Cuts};
 
 use std::sync::Arc;
 
@@ -81,8 +83,8 @@ pub struct DecompStats {
 pub struct Decomp {
     /// The communicator.
     pub comm: Arc<dyn Comm>,
-    /// `size + 1` cuts, −∞ first and +∞ last: rank r owns cuts\[r\] ≤ x < cuts\[r+1\].
-    pub cuts: Vec<f64>,
+    /// The cuts of the rank grid ([`Cuts`]; x slabs unless `run.rank_grid` says otherwise).
+    pub cuts: Cuts,
     /// Steps between load-balancing passes (0: only at the start).
     pub balance_interval: u64,
     /// Global sort key of each owned particle (store order), from the last sort.
@@ -96,14 +98,13 @@ pub struct Decomp {
 }
 
 impl Decomp {
-    /// A decomposition over `comm` with every rank owning nothing yet.
-    pub fn new(comm: Arc<dyn Comm>, balance_interval: u64) -> Self {
-        let size = comm.size();
-        let mut cuts = vec![f64::NEG_INFINITY; size + 1];
-        cuts[size] = f64::INFINITY;
+    /// A decomposition over `comm` as the rank grid `grid` (x, y, z blocks; their product is
+    /// the rank count) with every rank owning nothing yet.
+    pub fn new(comm: Arc<dyn Comm>, balance_interval: u64, grid: [usize; 3]) -> Self {
+        debug_assert_eq!(grid.iter().product::<usize>(), comm.size());
         Decomp {
             comm,
-            cuts,
+            cuts: Cuts::open(grid),
             balance_interval,
             keys: Vec::new(),
             counts: Vec::new(),
@@ -117,9 +118,9 @@ impl Decomp {
         !self.local_only && self.comm.size() > 1
     }
 
-    /// The rank that owns position x.
-    pub fn owner(&self, x: f64) -> usize {
-        owner_of(&self.cuts, x)
+    /// The rank that owns position `p` (unused axes ignored).
+    pub fn owner(&self, p: [f64; 3]) -> usize {
+        self.cuts.owner(p)
     }
 }
 
@@ -211,40 +212,49 @@ pub fn imbalance(loads: &[f64]) -> f64 {
     loads.iter().cloned().fold(0.0, f64::max) / mean - 1.0
 }
 
-/// Which of this rank's particles (positions `x`) each other rank needs as halo: those within
-/// `depth` of the other rank's extent \[lo, hi\] (minimum image when x is periodic with period
-/// `period`). `extents[r]` is rank r's (lo, hi), empty ranks have lo > hi.
+/// A rank's box for the halo: (lo, hi) per axis of its owned particles (lo > hi on x: no
+/// particles; unused axes ignored).
+pub type RankBox = [(f64, f64); 3];
+
+/// Which of this rank's particles (positions `x`, one slice per axis of the scene) each other
+/// rank needs as halo: those within `depth` of the other rank's box `boxes[r]` on every axis
+/// (minimum image on an axis d with `period[d]`). A particle within the stencil's reach of an
+/// owned one is within `depth` of the owner's box on each axis, so a rank grid receives the
+/// same neighbourhoods as slabs, only less of what lies beyond them.
 pub fn halo_lists(
     me: usize,
-    x: &[f64],
-    extents: &[(f64, f64)],
+    x: &[&[f64]],
+    boxes: &[RankBox],
     depth: f64,
-    period: Option<f64>,
+    period: [Option<f64>; 3],
 ) -> Vec<Vec<usize>> {
-    let size = extents.len();
+    let size = boxes.len();
+    let dim = x.len();
     let mut out = vec![Vec::new(); size];
-    let (mlo, mhi) = extents[me];
-    if mlo > mhi {
+    let mine = boxes[me];
+    if mine[0].0 > mine[0].1 {
         return out;
     }
-    let near = |xi: f64, lo: f64, hi: f64| -> bool {
+    let near = |xi: f64, (lo, hi): (f64, f64), d: usize| -> bool {
         let inside = |y: f64| y >= lo - depth && y <= hi + depth;
-        match period {
+        match period[d] {
             Some(l) => inside(xi) || inside(xi - l) || inside(xi + l),
             None => inside(xi),
         }
     };
-    // only ranks whose widened extent meets this rank's own (any rank when x is periodic)
+    // only ranks whose widened box meets this rank's own on every non-periodic axis
     let targets: Vec<usize> = (0..size)
-        .filter(|&r| r != me && extents[r].0 <= extents[r].1)
+        .filter(|&r| r != me && boxes[r][0].0 <= boxes[r][0].1)
         .filter(|&r| {
-            period.is_some() || (extents[r].0 - depth <= mhi && extents[r].1 + depth >= mlo)
+            (0..dim).all(|d| {
+                let ((lo, hi), (mlo, mhi)) = (boxes[r][d], mine[d]);
+                period[d].is_some() || (lo - depth <= mhi && hi + depth >= mlo)
+            })
         })
         .collect();
-    for (i, &xi) in x.iter().enumerate() {
+    for i in 0..x.first().map_or(0, |c| c.len()) {
         for &r in &targets {
-            let (lo, hi) = extents[r];
-            if near(xi, lo, hi) {
+            if (0..dim).all(|d| near(x[d][i], boxes[r][d], d)) {
                 out[r].push(i);
             }
         }
@@ -263,25 +273,41 @@ mod tests {
         x.extend((0..100).map(|i| 0.1 + 0.9 * i as f64 / 100.0));
         let w = vec![1.0; x.len()];
         let cuts = balanced_cuts(&SerialComm, 3, &x, &w);
-        let mut d = Decomp::new(Arc::new(SerialComm), 0);
-        d.cuts = cuts;
         let mut count = [0.0; 3];
         for &xi in &x {
-            count[d.owner(xi)] += 1.0;
+            count[owner_of(&cuts, xi)] += 1.0;
         }
         assert!(imbalance(&count) < 0.01, "{count:?}");
-        assert_eq!(d.owner(-1e9), 0);
-        assert_eq!(d.owner(1e9), 2);
+        assert_eq!(owner_of(&cuts, -1e9), 0);
+        assert_eq!(owner_of(&cuts, 1e9), 2);
     }
 
     #[test]
     fn halo_takes_what_is_within_depth_with_periodic_images() {
-        let x = [0.05, 0.3, 0.45];
-        let ext = [(0.0, 0.5), (0.5, 1.0)];
-        let open = halo_lists(0, &x, &ext, 0.1, None);
+        let x: &[f64] = &[0.05, 0.3, 0.45];
+        let any = (0.0, 1.0);
+        let ext = [[(0.0, 0.5), any, any], [(0.5, 1.0), any, any]];
+        let open = halo_lists(0, &[x], &ext, 0.1, [None; 3]);
         assert_eq!(open[1], vec![2]);
-        let per = halo_lists(0, &x, &ext, 0.1, Some(1.0));
+        let per = halo_lists(0, &[x], &ext, 0.1, [Some(1.0), None, None]);
         assert_eq!(per[1], vec![0, 2]);
         assert!(per[0].is_empty());
+    }
+
+    #[test]
+    fn a_grid_halo_is_within_depth_on_every_axis() {
+        // 2 × 2 blocks of the unit square; rank 0 holds four points of the block [0, ½)²
+        let x: &[f64] = &[0.1, 0.45, 0.45, 0.05];
+        let y: &[f64] = &[0.1, 0.1, 0.45, 0.95];
+        let (a, b) = ((0.0, 0.5), (0.5, 1.0));
+        let ext = [[a, a, a], [a, b, a], [b, a, a], [b, b, a]];
+        let open = halo_lists(0, &[x, y], &ext, 0.12, [None; 3]);
+        // point 3 (y = 0.95) lies inside rank 1's box
+        assert_eq!(open, vec![vec![], vec![2, 3], vec![1, 2], vec![2]]);
+        // periodic y: the images of points 0 and 1 (y = 1.1) are within 0.12 of the blocks
+        // above, so ranks 1 and 3 need them too; point 3's image (y = −0.05) is near rank 2's
+        // block in y but x = 0.05 is not within 0.12 of x = 0.5
+        let per = halo_lists(0, &[x, y], &ext, 0.12, [None, Some(1.0), None]);
+        assert_eq!(per, vec![vec![], vec![0, 1, 2, 3], vec![1, 2], vec![1, 2]]);
     }
 }

@@ -186,7 +186,7 @@ fn run_inner(
     }
     // a whole checkpoint file loaded serially: every rank keeps its slab of it
     if let Some(c) = opts.comm.as_ref().filter(|_| sim.par.is_none()) {
-        sim.attach(c.clone(), sc.run.balance_interval);
+        sim.attach(c.clone(), sc.run.balance_interval)?;
         if c.rank() != 0 {
             // running sums are added over ranks: a resumed run's restored totals live on
             // rank 0 only

@@ -133,7 +133,7 @@ pub(super) fn liquid_state(sim: &Simulation) -> Vec<FluidState> {
 }
 
 /// [`Simulation::two_fluid_state`] of the whole run without gathering it: every rank sends
-/// the positions and fluids of its particles within H of another rank's slab to that rank (the
+/// the positions and fluids of its particles within H of another rank's block to that rank (the
 /// neighbours its interior test needs), and the counts and percentiles are reduced over the
 /// ranks (the rank-reduced selection; the same as on the gathered state while the values are
 /// finite). Collective.
@@ -160,18 +160,14 @@ pub(super) fn two_fluid_state(sim: &Simulation) -> Option<TwoFluid> {
     };
     let mut send = vec![Vec::new(); size];
     for (i, &f) in fl.iter().enumerate() {
-        let x = pos(i, 0);
-        for (r, s) in send
-            .iter_mut()
-            .enumerate()
-            .take(dc.owner(x + h) + 1)
-            .skip(dc.owner(x - h))
-        {
+        let p = [pos(i, 0), pos(i, 1), pos(i, 2)];
+        // the ranks whose block lies within H of the particle on every axis
+        dc.cuts.ranks_near(p, h, |r| {
             if r != me {
-                s.extend([pos(i, 0), pos(i, 1), pos(i, 2)].map(f64::to_bits));
-                s.push(f);
+                send[r].extend(p.map(f64::to_bits));
+                send[r].push(f);
             }
-        }
+        });
     }
     let halo: Vec<([f64; 3], u64)> = dc
         .comm

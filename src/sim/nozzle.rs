@@ -50,13 +50,12 @@ pub(super) fn buffers(
         let reos = &loaded.materials[fk];
         for k in 0..lat.layers {
             let x = layer_x(s, &lat, k);
-            if !share.keeps(x) {
-                id += lat.transverse.len() as u64;
-                continue;
-            }
             for &(y, z, r) in &lat.transverse {
-                seeds.id.push(id);
                 id += 1;
+                if !share.keeps(&[x, y, z]) {
+                    continue;
+                }
+                seeds.id.push(id - 1);
                 seeds.pos.push([x, y, z]);
                 seeds.vel.push([nz.speed(r) * lat.speed_factor, 0.0, 0.0]);
                 seeds.mass.push(nz.rho * lat.d[0] * lat.d[1] * lat.d[2]);

@@ -4,7 +4,7 @@
 //! [`crate::domain::eval_distributed`].
 
 use super::Simulation;
-use crate::domain::{balanced_cuts, imbalance, Comm, Decomp, SerialComm};
+use crate::domain::{balanced_grid, imbalance, Comm, Decomp, SerialComm};
 use crate::error::Result;
 use crate::particles::{Field, ParticleStore};
 use crate::sweep::RhsOutput;
@@ -73,12 +73,40 @@ impl Simulation {
         self.rank_size().0 == 0
     }
 
+    /// The rank grid of this scene on `size` ranks (`run.rank_grid`; slabs without it), or
+    /// the scene file's error naming the key.
+    pub fn rank_grid(&self, size: usize) -> Result<[usize; 3]> {
+        crate::domain::resolve_grid(self.scene.run.rank_grid.as_deref(), size, self.dim())
+            .map_err(|why| crate::Error::config(&self.file, "run.rank_grid", why))
+    }
+
+    fn positions(&self) -> Vec<&[f64]> {
+        (0..self.dim())
+            .map(|d| self.store.get(Field::pos(d)))
+            .collect()
+    }
+
+    /// The owner under `cuts` of each particle (store order), by its full position.
+    fn owners(&self, cuts: &crate::domain::Cuts) -> Vec<usize> {
+        let pos = self.positions();
+        (0..self.store.len())
+            .map(|i| {
+                let mut p = [0.0; 3];
+                for (c, col) in p.iter_mut().zip(&pos) {
+                    *c = col[i];
+                }
+                cuts.owner(p)
+            })
+            .collect()
+    }
+
     /// Join the ranks of `comm` with the whole state set up or loaded on every rank (a resumed
     /// checkpoint; a fresh run sets up decomposed: [`Simulation::new_decomposed`]): each keeps
-    /// the particles of its slab, with cuts balanced on the estimated work. No communication.
-    pub fn attach(&mut self, comm: Arc<dyn Comm>, balance_interval: u64) {
+    /// the particles of its block, with cuts balanced on the estimated work. No communication.
+    pub fn attach(&mut self, comm: Arc<dyn Comm>, balance_interval: u64) -> Result<()> {
         let size = comm.size();
-        let mut dc = Decomp::new(comm, balance_interval);
+        let grid = self.rank_grid(size)?;
+        let mut dc = Decomp::new(comm, balance_interval, grid);
         dc.local_only = true;
         self.par = Some(dc);
         if size > 1 {
@@ -93,17 +121,17 @@ impl Simulation {
             self.store = saved;
             self.eval.stats = stats;
             let w = self.work_weights();
-            let cuts = balanced_cuts(&SerialComm, size, self.store.get(Field::X), &w);
+            let cuts = balanced_grid(&SerialComm, grid, &self.positions(), &w);
+            let owners = self.owners(&cuts);
             let dc = self.par.as_mut().expect("attached");
             dc.cuts = cuts;
             let me = dc.comm.rank();
-            let x = self.store.get(Field::X);
-            let keep: Vec<usize> = (0..x.len()).filter(|&i| dc.owner(x[i]) == me).collect();
+            let keep: Vec<usize> = (0..owners.len()).filter(|&i| owners[i] == me).collect();
             let keys: Vec<u64> = keep.iter().map(|&i| dc.keys[i]).collect();
             dc.keys = keys;
             let mut load = vec![0.0; size];
-            for (&xi, &wi) in x.iter().zip(&w) {
-                load[dc.owner(xi)] += wi;
+            for (&r, &wi) in owners.iter().zip(&w) {
+                load[r] += wi;
             }
             dc.stats.balance_imbalance = imbalance(&load);
             self.store.retain_rows(&keep);
@@ -112,6 +140,7 @@ impl Simulation {
         if let Some(dc) = &mut self.par {
             dc.local_only = false;
         }
+        Ok(())
     }
 
     /// Work per particle (store order): its pair-segment length in the last right-hand side
@@ -171,36 +200,36 @@ impl Simulation {
         let w = self.work_weights();
         let dc = self.par.as_ref().expect("attached");
         let size = dc.comm.size();
-        let cuts = balanced_cuts(dc.comm.as_ref(), size, self.store.get(Field::X), &w);
+        let cuts = balanced_grid(dc.comm.as_ref(), dc.cuts.grid, &self.positions(), &w);
+        let mut load = vec![0.0; size];
+        for (&r, &wi) in self.owners(&cuts).iter().zip(&w) {
+            load[r] += wi;
+        }
         let dc = self.par.as_mut().expect("attached");
         dc.cuts = cuts;
-        let mut load = vec![0.0; size];
-        for (&x, &wi) in self.store.get(Field::X).iter().zip(&w) {
-            load[dc.owner(x)] += wi;
-        }
         dc.comm.sum_f64(&mut load);
         dc.stats.balance_imbalance = imbalance(&load);
     }
 
-    /// Send every particle outside this rank's slab to its owner (with all its columns).
+    /// Send every particle outside this rank's block to its owner (with all its columns).
     /// Collective.
     pub(crate) fn migrate(&mut self) {
-        let Some(dc) = self.par.as_mut().filter(|p| p.active()) else {
+        let Some(dc) = self.par.as_ref().filter(|p| p.active()) else {
             return;
         };
         let (me, size) = (dc.comm.rank(), dc.comm.size());
-        let x = self.store.get(Field::X);
+        let n = self.store.len();
         let mut lists = vec![Vec::new(); size];
-        let mut keep = Vec::with_capacity(x.len());
-        for (i, &xi) in x.iter().enumerate() {
-            let r = dc.owner(xi);
+        let mut keep = Vec::with_capacity(n);
+        for (i, r) in self.owners(&dc.cuts).into_iter().enumerate() {
             if r == me {
                 keep.push(i);
             } else {
                 lists[r].push(i);
             }
         }
-        dc.stats.migrated += (x.len() - keep.len()) as u64;
+        let dc = self.par.as_mut().expect("attached");
+        dc.stats.migrated += (n - keep.len()) as u64;
         let send: Vec<Vec<u64>> = lists
             .iter()
             .map(|l| {

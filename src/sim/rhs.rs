@@ -163,7 +163,20 @@ impl Simulation {
         self.eval.grid_frame = Some((lo, hi, h_max));
         match &mut self.par {
             Some(p) if active => {
-                let extents: Vec<(f64, f64)> = all.chunks(7).map(|r| (r[0], -r[3])).collect();
+                // every rank's box of owned particles: the halo reaches it on every axis; slabs
+                // keep the x extent only (their halo, and its counters, as before the grid)
+                let slabs = p.cuts.is_slabs();
+                let open = (f64::NEG_INFINITY, f64::INFINITY);
+                let extents: Vec<crate::domain::RankBox> = all
+                    .chunks(7)
+                    .map(|r| {
+                        std::array::from_fn(|d| match d {
+                            0 => (r[0], -r[3]),
+                            _ if slabs => open,
+                            _ => (r[d], -r[3 + d]),
+                        })
+                    })
+                    .collect();
                 crate::domain::eval_distributed(
                     &mut self.eval,
                     p,

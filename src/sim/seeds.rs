@@ -2,12 +2,13 @@
 //! and the nozzle buffers (`super::nozzle`), streamed point by point in the serial numbering
 //! (region by region in lattice order, then the buffers) and kept only where this rank owns
 //! them ([`Share`]), so that no rank of a decomposed run ever holds more than its slab (issue
-//! 18, item 1). The initial cuts come from one streaming pass that only counts particles per
-//! x bin ([`Share::initial`]); every rank makes the same pass and gets the same cuts, without
+//! 18, item 1). The initial cuts come from streaming passes that only count particles per
+//! x bin, and for a rank grid per y bin of each x slab and per z bin of each column
+//! ([`Share::initial`]); every rank makes the same passes and gets the same cuts, without
 //! communication.
 
 use crate::config::{Lattice, LoadedScene, Perturbation, Region, Scene};
-use crate::domain::{balance_bin, owner_of, quantile_cuts, BALANCE_BINS};
+use crate::domain::{grid_cuts, Cuts, SerialComm};
 
 /// The particles of a scene as set up here, one entry each (the regions' first, in region
 /// order, then the nozzle buffers'): the set-up arrays the store is filled from.
@@ -31,11 +32,11 @@ pub(super) struct Seeds {
     pub kind_of: Vec<u64>,
 }
 
-/// Which particles this process creates: those whose x it owns under `cuts` (rank `me`);
-/// every particle for a single process.
+/// Which particles this process creates: those whose position it owns under `cuts` (rank
+/// `me`); every particle for a single process.
 pub(crate) struct Share {
-    /// `size + 1` cuts, −∞ first and +∞ last, as [`crate::domain::Decomp::cuts`].
-    pub cuts: Vec<f64>,
+    /// The cuts of the rank grid, as [`crate::domain::Decomp::cuts`].
+    pub cuts: Cuts,
     /// This rank.
     pub me: usize,
 }
@@ -44,41 +45,36 @@ impl Share {
     /// One process: every particle.
     pub fn all() -> Self {
         Share {
-            cuts: vec![f64::NEG_INFINITY, f64::INFINITY],
+            cuts: Cuts::slabs(1),
             me: 0,
         }
     }
 
-    /// True when this rank creates the particle at x.
-    pub fn keeps(&self, x: f64) -> bool {
-        owner_of(&self.cuts, x) == self.me
+    /// True when this rank creates the particle at `p`.
+    pub fn keeps(&self, p: &[f64; 3]) -> bool {
+        self.cuts.owner(*p) == self.me
     }
 
-    /// Rank `me` of `size`: cuts at the `size`-quantiles of the particle count along x, from a
-    /// histogram of [`BALANCE_BINS`] bins over the scene's x range filled by one pass over
-    /// every particle's x (positions only: no particle is stored). The cuts equalise particle
-    /// counts; the set-up moves them to the measured work once the first right-hand side has
-    /// run (`Simulation::balance`).
-    pub fn initial(s: &Scene, size: usize, me: usize) -> Self {
-        let mut cuts = vec![f64::NEG_INFINITY; size + 1];
-        cuts[size] = f64::INFINITY;
-        if size > 1 {
-            // the lattices lie in [min, max) of their regions, the buffers behind the wall
-            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-            each_x(s, |x| {
-                lo = lo.min(x);
-                hi = hi.max(x);
-            });
-            if hi > lo {
-                let width = (hi - lo) / BALANCE_BINS as f64;
-                let mut hist = vec![0.0; BALANCE_BINS];
-                each_x(s, |x| hist[balance_bin(x, lo, width)] += 1.0);
-                cuts = quantile_cuts(size, lo, width, &hist);
-            } else if hi == lo {
-                // everything at one x: rank 0 takes it
-                cuts[1..size].fill(hi + 1.0);
-            }
+    /// Rank `me` of the rank grid `grid`: cuts at the quantiles of the particle count along
+    /// x, from a histogram of [`crate::domain::BALANCE_BINS`] bins over the scene's x range filled by one
+    /// pass over every particle's position (positions only: no particle is stored), and for a
+    /// grid one more pass per cut axis ([`grid_cuts`], on this process alone). The cuts
+    /// equalise particle counts; the set-up moves them to the measured work once the first
+    /// right-hand side has run (`Simulation::balance`).
+    pub fn initial(s: &Scene, grid: [usize; 3], me: usize) -> Self {
+        if grid.iter().product::<usize>() == 1 {
+            return Share {
+                cuts: Cuts::open(grid),
+                me,
+            };
         }
+        // the lattices lie in [min, max) of their regions, the buffers behind the wall
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        each_pos(s, |p| {
+            lo = lo.min(p[0]);
+            hi = hi.max(p[0]);
+        });
+        let cuts = grid_cuts(&SerialComm, grid, (lo, hi), |f| each_pos(s, |p| f(p, 1.0)));
         Share { cuts, me }
     }
 }
@@ -93,13 +89,14 @@ fn kept(s: &Scene, r: &Region, p: &[f64; 3]) -> bool {
             .is_none_or(|c| c.keeps(p, s.domain.min[0], lx))
 }
 
-/// The x of every particle of the scene, in id order (regions' lattices, then the buffers).
-fn each_x(s: &Scene, mut f: impl FnMut(f64)) {
+/// The position of every particle of the scene, in id order (regions' lattices, then the
+/// buffers).
+fn each_pos(s: &Scene, mut f: impl FnMut([f64; 3])) {
     let dim = s.dim();
     for r in &s.regions {
         lattice_points(r, dim, |p| {
             if kept(s, r, &p) {
-                f(p[0]);
+                f(p);
             }
         });
     }
@@ -107,8 +104,8 @@ fn each_x(s: &Scene, mut f: impl FnMut(f64)) {
         let lat = super::nozzle::lattice(s, nz);
         for k in 0..lat.layers {
             let x = super::nozzle::layer_x(s, &lat, k);
-            for _ in &lat.transverse {
-                f(x);
+            for &(y, z, _) in &lat.transverse {
+                f([x, y, z]);
             }
         }
     }
@@ -214,7 +211,7 @@ pub(super) fn region_particles(
             let (my_id, my_c) = (id, c);
             id += 1;
             c += 1;
-            if !share.keeps(p[0]) {
+            if !share.keeps(&p) {
                 return;
             }
             let (v, rho_f, dp) = perturbed(s, r, reos, lbox, p, my_c);
@@ -409,17 +406,36 @@ mod tests {
                 .iter()
                 .map(|r| r.counts(dim)[1..].iter().product::<usize>())
                 .sum();
-            for size in 2..=4 {
+            // and a y cut, one lattice row (all points of one y) of every region
+            let yrow: usize = l
+                .scene
+                .regions
+                .iter()
+                .map(|r| {
+                    let c = r.counts(dim);
+                    c.iter().product::<usize>() / c.get(1).copied().unwrap_or(1).max(1)
+                })
+                .sum();
+            let mut grids = vec![[2, 1, 1], [3, 1, 1], [4, 1, 1]];
+            if dim >= 2 {
+                grids.extend([[2, 2, 1], [1, 3, 1]]);
+            }
+            for grid in grids {
+                let size: usize = grid.iter().product();
+                let slack = 2 * column + if grid[1] > 1 { 2 * yrow } else { 0 };
                 let mut rows = Vec::new();
                 for me in 0..size {
-                    let share = Share::initial(&l.scene, size, me);
+                    let share = Share::initial(&l.scene, grid, me);
                     let (sd, t) = make(&l, &share);
-                    assert_eq!(t, total, "{path}: particle count seen by rank {me}/{size}");
-                    assert!(sd.pos.iter().all(|p| share.keeps(p[0])));
+                    assert_eq!(
+                        t, total,
+                        "{path}: particle count seen by rank {me} of {grid:?}"
+                    );
+                    assert!(sd.pos.iter().all(|p| share.keeps(p)));
                     let dev = (sd.id.len() as f64 - total as f64 / size as f64).abs();
                     assert!(
-                        dev <= 2.0 * column as f64,
-                        "{path}: rank {me}/{size} created {} of {total}",
+                        dev <= slack as f64,
+                        "{path}: rank {me} of {grid:?} created {} of {total}",
                         sd.id.len()
                     );
                     rows.extend((0..sd.id.len()).map(|i| row(&sd, i)));
@@ -427,7 +443,7 @@ mod tests {
                 rows.sort_unstable();
                 assert!(
                     rows == serial,
-                    "{path}: {size} ranks' particles differ from serial"
+                    "{path}: {grid:?} ranks' particles differ from serial"
                 );
             }
         }

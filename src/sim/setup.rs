@@ -75,10 +75,17 @@ impl Simulation {
     ) -> Result<Self> {
         if comm.size() == 1 {
             let mut sim = Self::new(loaded)?;
-            sim.attach(comm, balance_interval);
+            sim.attach(comm, balance_interval)?;
             return Ok(sim);
         }
-        Self::set_up(loaded, Some(Decomp::new(comm, balance_interval)), true)
+        let s = &loaded.scene;
+        let grid = crate::domain::resolve_grid(s.run.rank_grid.as_deref(), comm.size(), s.dim())
+            .map_err(|why| crate::Error::config(&loaded.file, "run.rank_grid", why))?;
+        Self::set_up(
+            loaded,
+            Some(Decomp::new(comm, balance_interval, grid)),
+            true,
+        )
     }
 
     /// The physics of a scene with no particles: a resume fills the store from a checkpoint
@@ -97,7 +104,7 @@ impl Simulation {
         // buffers (layers behind the lower-x wall moving at the prescribed velocity, deep
         // enough (2H) that the first layer has a full neighbourhood)
         let share = match &par {
-            Some(dc) => Share::initial(&s, dc.comm.size(), dc.comm.rank()),
+            Some(dc) => Share::initial(&s, dc.cuts.grid, dc.comm.rank()),
             None => Share::all(),
         };
         let lbox: Vec<f64> = (0..dim)

@@ -59,6 +59,7 @@ const CASES: &[(&str, &str, Via)] = &[
         "run.pair_arithmetic",
         CheckAndRun,
     ),
+    ("rank_grid_3_axes_in_2d.toml", "run.rank_grid", CheckAndRun),
     ("wrong_type_dimension.toml", "scene.dimension", Check),
     ("zero_length_domain.toml", "domain.max[0]", Check),
     ("negative_length_domain.toml", "domain.max[1]", Check),
