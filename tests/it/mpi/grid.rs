@@ -27,6 +27,7 @@ fn grid_independent(scene: &str, tag: &str, sets: &[&str], grids: &[(usize, &str
             s.push(&g);
         }
         let d = run(scene, ranks, &format!("{tag}{k}"), &s);
+        let grid = if grid.is_empty() { "slabs" } else { grid };
         let sum = summary(&d);
         assert_eq!(sum["ranks"].as_u64(), Some(ranks as u64), "world size");
         assert_eq!(
@@ -61,7 +62,7 @@ fn grid_independent(scene: &str, tag: &str, sets: &[&str], grids: &[(usize, &str
 }
 
 #[test]
-fn the_jet_on_a_2x2_grid_and_a_1x2_grid_is_bit_identical() {
+fn the_jet_on_2x2_1x2_and_1x3_grids_is_bit_identical() {
     // the quick jet of mpi::diesel_jet_is_bit_identical_on_1_2_3_ranks (1, 2, 3 slabs): two
     // fluids, nozzle injection, walls, the symmetry axis at y = 0 cut by the grid
     let s = grid_independent(
@@ -74,7 +75,7 @@ fn the_jet_on_a_2x2_grid_and_a_1x2_grid_is_bit_identical() {
             "output.picture=false",
             "run.balance_interval=5",
         ],
-        &[(4, "[2,2]"), (2, "[1,2]")],
+        &[(4, "[2,2]"), (2, "[1,2]"), (3, "[1,3]")],
     );
     assert!(s[0]["injected_mass"].as_f64().unwrap() > 0.0);
     assert!(s[0]["balances"].as_u64().unwrap() >= 1);
@@ -82,7 +83,7 @@ fn the_jet_on_a_2x2_grid_and_a_1x2_grid_is_bit_identical() {
 
 #[test]
 fn three_d_boxes_on_grids_are_bit_identical() {
-    // periodic on every axis (images across every block face), 2 × 2 and 1 × 2 × 2 blocks
+    // periodic on every axis (images across every block face): 1 rank, grids of 2, 3 and 4
     grid_independent(
         "configs/box_3d.toml",
         "gbox",
@@ -94,7 +95,13 @@ fn three_d_boxes_on_grids_are_bit_identical() {
             "output.vtu=false",
             "output.picture=false",
         ],
-        &[(4, "[2,2]"), (4, "[1,2,2]"), (3, "[1,1,3]")],
+        &[
+            (1, ""),
+            (2, "[1,2]"),
+            (3, "[1,1,3]"),
+            (4, "[2,2]"),
+            (4, "[1,2,2]"),
+        ],
     );
     // walls, variable H and the continuity equation: the grid's halo is smaller than the slabs'
     let walls = [
