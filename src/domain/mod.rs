@@ -1,9 +1,11 @@
-//! Slab decomposition along x for runs on several processes (paper §2.2: the code ran on
-//! workstation clusters and a Cray T3E through MPI).
+//! Decomposition into x slabs, or a rank grid of blocks, for runs on several processes (paper
+//! §2.2: the code ran on workstation clusters and a Cray T3E through MPI).
 //!
 //! Each rank owns the particles whose x lies between two *cuts*; the cuts are weighted quantiles
 //! of the particles' x, placed so every rank carries the same estimated work (see
-//! [`balanced_cuts`]) and moved again every `run.balance_interval` steps.
+//! [`balanced_cuts`]) and moved again every `run.balance_interval` steps. A rank grid
+//! (`run.rank_grid`, [`Cuts`]) splits each slab further along y and z at the quantiles of the
+//! work inside it, and the halo then reaches every rank's box on every axis ([`halo_lists`]).
 //!
 //! **Deep halo, one exchange per right-hand side.** An owned particle's derivatives depend on
 //! the particles within P·H_max in x, where P is the number of chained neighbour passes of the

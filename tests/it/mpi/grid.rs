@@ -2,7 +2,7 @@
 //! along y (and z) into blocks give `final.csv` byte for byte as the serial run, on the quick
 //! jet and on 3-D boxes (periodic on every axis, and walled); a grid that does not match the
 //! rank count is refused naming the key; a per-rank set written on a 2 × 2 grid resumes on 2
-//! slabs, and a slab set on a grid, as the uninterrupted run. The machine has 2 cores and MPICH
+//! slabs, and a slab set and a serial checkpoint on grids, as the uninterrupted run. The machine has 2 cores and MPICH
 //! busy-waits, so 4 ranks are slow: the scenes are small and short.
 
 use super::{bytes, ids, run, summary};
@@ -171,7 +171,7 @@ fn resume(from: &Path, ranks: usize, tag: &str, sets: &[&str]) -> std::path::Pat
 }
 
 #[test]
-fn a_2x2_grid_set_resumes_on_2_slabs_and_a_slab_set_on_a_grid_bit_identically() {
+fn a_2x2_grid_set_resumes_on_2_slabs_and_slab_and_serial_checkpoints_on_grids_bit_identically() {
     let scene = "tests/data/mpi/advect_2d.toml";
     let full = run(scene, 0, "gck_full", &[]);
     let want = bytes(&full);
@@ -205,7 +205,19 @@ fn a_2x2_grid_set_resumes_on_2_slabs_and_a_slab_set_on_a_grid_bit_identically() 
         bytes(&grid) == want,
         "2-slab set resumed on a 1×2 grid: final.csv differs"
     );
-    for d in [full, a, own, slabs, b, grid] {
+    // a serial run's single-file checkpoint, loaded whole and split on a 2 × 2 grid
+    let c = run(scene, 0, "gck_c", &["time.max_steps=12"]);
+    let whole = resume(
+        &c.join("checkpoints"),
+        4,
+        "gck_whole",
+        &["run.rank_grid=[2,2]"],
+    );
+    assert!(
+        bytes(&whole) == want,
+        "serial checkpoint resumed on 2×2: final.csv differs"
+    );
+    for d in [full, a, own, slabs, b, grid, c, whole] {
         let _ = std::fs::remove_dir_all(d);
     }
 }
