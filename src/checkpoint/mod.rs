@@ -124,6 +124,8 @@ pub fn physics_toml(s: &Scene) -> String {
     c.output = Output::default();
     c.run.threads = 0;
     c.run.balance_interval = 0;
+    c.run.halo = Default::default();
+    c.run.halo_overlap = false;
     c.checkpoint = CheckpointConfig::default();
     c.resolved_toml()
 }

@@ -187,6 +187,30 @@ pub struct Run {
     /// not depend on it.
     #[serde(default = "default_balance_interval")]
     pub balance_interval: u64,
+    /// Decomposed runs: the halo's depth (docs/mpi.md "Halo depth"): `deep` (default; one
+    /// exchange of P·H per right-hand side), `thin` (one support deep, exchanged again before
+    /// each chained pass) or `auto` (the measured rule). Results do not depend on it.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub halo: HaloChoice,
+    /// Decomposed runs with a thin halo: run each pass on the slabs that read no halo particle
+    /// while the pass's exchange is in flight (a communication thread). Results do not depend
+    /// on it.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub halo_overlap: bool,
+}
+
+/// `run.halo`: the depth of a decomposed run's halo.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum HaloChoice {
+    /// Every particle within P·H (P chained passes), exchanged once per right-hand side.
+    #[default]
+    Deep,
+    /// Every particle within H, with the earlier passes' values exchanged before each pass.
+    Thin,
+    /// Thin where the deep halo's redundant band is a large share of a rank's slab
+    /// ([`crate::domain::thin::choose`]).
+    Auto,
 }
 
 fn is_default<T: Default + PartialEq>(v: &T) -> bool {
@@ -206,6 +230,8 @@ impl Default for Run {
             pair_arithmetic: PairArithmeticChoice::default(),
             window_slabs: None,
             balance_interval: default_balance_interval(),
+            halo: HaloChoice::default(),
+            halo_overlap: false,
         }
     }
 }

@@ -2,6 +2,7 @@
 //! the stencil depth of its own, evaluates owned and halo particles together in the global
 //! order, and keeps the owned results.
 
+use super::thin::{eval_thin, idle_thin, HaloDepth};
 use super::{halo_lists, Decomp};
 use crate::physics::{Col, Pipeline};
 use crate::sweep::{Evaluator, RhsInput, RhsOutput};
@@ -9,7 +10,8 @@ use crate::sweep::{Evaluator, RhsInput, RhsOutput};
 /// Evaluate the right-hand side of this rank's particles `inp` (store order, keys in
 /// `dc.keys`): receive the halo, order owned and halo particles by (key, id), evaluate all of
 /// them and keep the owned results in `out`. `extents` are all ranks' x ranges for this
-/// evaluation, `h_max` the largest support of all ranks. Collective.
+/// evaluation, `h_max` the largest support of all ranks, `mode` the halo's depth. Collective.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn eval_distributed(
     eval: &mut Evaluator,
     dc: &mut Decomp,
@@ -17,11 +19,16 @@ pub(crate) fn eval_distributed(
     inp: &RhsInput,
     extents: &[(f64, f64)],
     h_max: f64,
+    mode: HaloDepth,
     out: &mut RhsOutput,
 ) {
     let dim = eval.phys.dim;
     let n = inp.m.len();
-    let depth = eval.stencil_passes() as f64 * h_max * (1.0 + 1e-9);
+    let passes = match mode {
+        HaloDepth::Deep => eval.stencil_passes(),
+        HaloDepth::Thin { .. } => 1,
+    };
+    let depth = passes as f64 * h_max * (1.0 + 1e-9);
     let period = eval.geo.periodic[0].then_some(eval.geo.length[0]);
     let lists = halo_lists(dc.comm.rank(), inp.x[0], extents, depth, period);
     // the halo sends the input columns the pipeline's passes read: positions (the pair search),
@@ -59,8 +66,12 @@ pub(crate) fn eval_distributed(
         })
         .collect();
     // only the halo travels as rows; the owned particles are read from their own columns
+    let t = std::time::Instant::now();
     let halo = dc.comm.alltoallv_u64(send).concat();
     let nh = halo.len() / words;
+    dc.stats.halo.wait_s += t.elapsed().as_secs_f64();
+    dc.stats.halo.exchanges += 1;
+    dc.stats.halo.particles += nh as u64;
     dc.stats.halo_received += nh as u64;
     dc.stats.last_halo = nh;
     if eval.pair_counts.is_none() {
@@ -128,9 +139,17 @@ pub(crate) fn eval_distributed(
     if order.is_empty() {
         *out = RhsOutput::default();
         dc.counts.clear();
+        if mode != HaloDepth::Deep {
+            idle_thin(eval, dc);
+        }
         return;
     }
-    eval.eval(&local, out);
+    match mode {
+        HaloDepth::Deep => eval.eval(&local, out),
+        HaloDepth::Thin { overlap } => {
+            eval_thin(eval, dc, &lists, &local, order, &owned_at, overlap, out)
+        }
+    }
     if let Some(pc) = &eval.pair_counts {
         dc.counts = owned_at.iter().map(|&k| pc[k as usize]).collect();
     }

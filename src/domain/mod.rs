@@ -25,6 +25,7 @@
 
 pub mod comm;
 mod eval;
+pub mod thin;
 
 pub(crate) use eval::eval_distributed;
 
@@ -74,6 +75,8 @@ pub struct DecompStats {
     pub balances: u64,
     /// Estimated-work imbalance after the last balancing, max/mean − 1.
     pub balance_imbalance: f64,
+    /// Halo exchanges, their particles and waits ([`thin`]).
+    pub halo: thin::HaloStats,
 }
 
 /// A rank's part of the decomposition: the communicator, the cuts, and the sort keys of its

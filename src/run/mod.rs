@@ -398,7 +398,8 @@ fn run_inner(
         .map(|p| p.comm.wait_seconds())
         .unwrap_or(0.0);
     // per-rank figures: [particles, pairs, wait fraction, rss, halo, migrated, injected,
-    // clamped, RHS seconds, candidates (2), memory components (5), created, set-up rss]
+    // clamped, RHS seconds, candidates (2), memory components (5), created, set-up rss, halo
+    // exchanges, halo particles received, halo wait, thin right-hand sides, evaluations, wall]
     let mine = [
         sim.store.len() as f64,
         st.pair_interactions as f64,
@@ -423,6 +424,12 @@ fn run_inner(
         sim.mem.output as f64,
         sim.created as f64,
         setup_rss as f64,
+        dstats.halo.exchanges as f64,
+        dstats.halo.particles as f64,
+        dstats.halo.wait_s,
+        dstats.halo.thin_rhs as f64,
+        st.evaluations as f64,
+        wall_s,
     ];
     // then per fluid: clamped lookups, and by edge (density below, above; temperature below,
     // above)
@@ -551,6 +558,7 @@ fn run_inner(
         balances: dstats.balances,
         halo_particles: sum(4) / ranks as f64,
         migrated: sum(5) as u64,
+        halo: (ranks > 1).then(|| summary::HaloReport::of(&(18..24).map(per).collect::<Vec<_>>())),
     };
     if root {
         let path = out.join("summary.json");

@@ -119,6 +119,40 @@ pub struct Summary {
     pub halo_particles: f64,
     /// Particles that migrated between ranks (all ranks, whole run).
     pub migrated: u64,
+    /// The halo exchanges of a decomposed run (absent on one rank): docs/mpi.md "Halo depth".
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub halo: Option<HaloReport>,
+}
+
+/// The halo exchanges of a decomposed run, per rank.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct HaloReport {
+    /// Share of the right-hand sides evaluated with the thin halo (0: all deep, 1: all thin).
+    pub thin_share: f64,
+    /// Halo exchanges per right-hand side (1 deep; 1 + relay points thin), rank 0.
+    pub exchanges_per_rhs: f64,
+    /// Halo particles received per exchange, each rank.
+    pub particles_per_exchange: Vec<f64>,
+    /// Seconds the evaluating thread was blocked in halo exchanges, each rank (with overlap,
+    /// only the wait left after the interior slabs).
+    pub wait_s_per_rank: Vec<f64>,
+    /// The same as a fraction of the run's wall time, each rank.
+    pub wait_fraction_per_rank: Vec<f64>,
+}
+
+impl HaloReport {
+    /// From the per-rank figures [exchanges, particles, wait s, thin RHS, evaluations, wall s].
+    pub fn of(per: &[Vec<f64>]) -> Self {
+        let ranks = per[0].len();
+        let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { 0.0 };
+        HaloReport {
+            thin_share: ratio(per[3][0], per[4][0]),
+            exchanges_per_rhs: ratio(per[0][0], per[4][0]),
+            particles_per_exchange: (0..ranks).map(|r| ratio(per[1][r], per[0][r])).collect(),
+            wait_s_per_rank: per[2].clone(),
+            wait_fraction_per_rank: (0..ranks).map(|r| ratio(per[2][r], per[5][r])).collect(),
+        }
+    }
 }
 
 /// The pair search's candidates, summed over right-hand sides and ranks (`summary.json`'s

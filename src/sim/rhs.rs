@@ -164,6 +164,15 @@ impl Simulation {
         match &mut self.par {
             Some(p) if active => {
                 let extents: Vec<(f64, f64)> = all.chunks(7).map(|r| (r[0], -r[3])).collect();
+                let run = &self.scene.run;
+                let mode = crate::domain::thin::choose(
+                    run.halo,
+                    run.halo_overlap,
+                    self.eval.stencil_passes(),
+                    &extents,
+                    h_max,
+                    self.eval.geo.periodic[0],
+                );
                 crate::domain::eval_distributed(
                     &mut self.eval,
                     p,
@@ -171,6 +180,7 @@ impl Simulation {
                     &inp,
                     &extents,
                     h_max,
+                    mode,
                     out,
                 );
             }

@@ -7,6 +7,7 @@
 //! Each particle's sums run over its own contiguous, padded pair segment in a fixed order, so
 //! results are bit-identical for any number of threads (rayon splits slabs into chunks).
 
+pub mod relay;
 mod schedule;
 
 use crate::boundary::{Boundaries, GhostSet};
@@ -488,14 +489,26 @@ impl Evaluator {
     /// neighbours all have finished densities, and drops that slab's pair data. A wider window
     /// holds more pair data and synchronises the threads less often (paper §2.2).
     pub fn eval(&mut self, inp: &RhsInput, out: &mut RhsOutput) {
+        self.eval_relayed(inp, out, None)
+    }
+
+    /// [`Evaluator::eval`] with a thin halo's exchange between chained passes (`relay`; see
+    /// [`relay`]): each pass that reads what an earlier one wrote waits for it on every slab.
+    pub fn eval_relayed(
+        &mut self,
+        inp: &RhsInput,
+        out: &mut RhsOutput,
+        relay: Option<&mut dyn relay::Relay>,
+    ) {
         // lane × precision, matched once: everything below is generic over both
+        let r = relay;
         match (self.lane, self.precision) {
-            (LaneKind::Scalar, PairPrecision::F64) => self.eval_t::<f64, f64>(inp, out),
-            (LaneKind::Scalar, PairPrecision::F32) => self.eval_t::<f64, f32>(inp, out),
-            (LaneKind::F64x4, PairPrecision::F64) => self.eval_t::<wide::f64x4, f64>(inp, out),
-            (LaneKind::F64x4, PairPrecision::F32) => self.eval_t::<wide::f64x4, f32>(inp, out),
-            (LaneKind::F64x8, PairPrecision::F64) => self.eval_t::<F64x8, f64>(inp, out),
-            (LaneKind::F64x8, PairPrecision::F32) => self.eval_t::<F64x8, f32>(inp, out),
+            (LaneKind::Scalar, PairPrecision::F64) => self.eval_t::<f64, f64>(inp, out, r),
+            (LaneKind::Scalar, PairPrecision::F32) => self.eval_t::<f64, f32>(inp, out, r),
+            (LaneKind::F64x4, PairPrecision::F64) => self.eval_t::<wide::f64x4, f64>(inp, out, r),
+            (LaneKind::F64x4, PairPrecision::F32) => self.eval_t::<wide::f64x4, f32>(inp, out, r),
+            (LaneKind::F64x8, PairPrecision::F64) => self.eval_t::<F64x8, f64>(inp, out, r),
+            (LaneKind::F64x8, PairPrecision::F32) => self.eval_t::<F64x8, f32>(inp, out, r),
         }
     }
 }

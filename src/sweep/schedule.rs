@@ -5,6 +5,7 @@
 //! p − 1 wrote at neighbours, so it runs on slab s once pass p − 1 has finished on s, on the
 //! slabs either side, and on the originals of their wall ghosts (when pass p − 1 has ghosts).
 
+use super::relay::{relay_points, Relay};
 use super::{admit, build_slabs, park, release, Evaluator, RhsStats};
 use crate::pairs::{Frame, PairBlock, PairReal};
 use crate::physics::pipeline::Visit;
@@ -19,13 +20,15 @@ use std::time::Instant;
 /// (columns read, columns written, has ghosts). A pass runs on a slab after the pass before it
 /// there (pair data flows through the pipeline in order) and once every earlier pass whose
 /// columns it reads has finished on the slab, its two neighbours and the originals of their
-/// ghosts.
+/// ghosts. With `barrier` (a thin halo, whose exchange needs the earlier pass finished on every
+/// slab) a pass that reads what an earlier one wrote waits for that pass on all slabs.
 fn schedule(
     step_of: &[usize],
     passes: &[(Cols, Cols, bool)],
     ghosts_by_slab: &[Vec<(u32, u32, u32)>],
     slab_of: impl Fn(usize) -> usize,
     periodic_x: bool,
+    barrier: bool,
 ) -> Vec<Vec<usize>> {
     let nslab = step_of.len();
     // the latest of `base` over slab s and its two neighbours (wrapping on a periodic x), and
@@ -54,6 +57,11 @@ fn schedule(
         let mut next = run[p - 1].clone();
         for q in 0..p {
             if !passes[q].1.meets(passes[p].0) {
+                continue;
+            }
+            if barrier {
+                let last = run[q].iter().copied().max().unwrap_or(0);
+                next.iter_mut().for_each(|n| *n = (*n).max(last));
                 continue;
             }
             // the step after which every particle of a slab, ghosts included, has q's values
@@ -130,7 +138,12 @@ impl Visit for Begin<'_> {
 
 impl Evaluator {
     /// [`Evaluator::eval`] for lane `L` and stored pair precision `T`.
-    pub(super) fn eval_t<L: Lane, T: PairReal>(&mut self, inp: &RhsInput, out: &mut RhsOutput) {
+    pub(super) fn eval_t<L: Lane, T: PairReal>(
+        &mut self,
+        inp: &RhsInput,
+        out: &mut RhsOutput,
+        mut relay: Option<&mut dyn Relay>,
+    ) {
         let t0 = Instant::now();
         let cols = {
             let pipe = Pipeline::new(&self.phys);
@@ -199,7 +212,52 @@ impl Evaluator {
                 ghosts_by_slab[slab_of(o)].push((k as u32, o as u32, g as u32));
             }
         }
-        let run = schedule(&step_of, &passes, &ghosts_by_slab, slab_of, geo.periodic[0]);
+        let barrier = relay.is_some();
+        let run = schedule(
+            &step_of,
+            &passes,
+            &ghosts_by_slab,
+            slab_of,
+            geo.periodic[0],
+            barrier,
+        );
+        // a thin halo's exchanges: before pass p, the columns `exchange[p]`
+        let mut exchange: Vec<Option<Cols>> = vec![None; np];
+        if barrier {
+            for (p, c) in relay_points(&pipe) {
+                exchange[p] = Some(c);
+            }
+        }
+        // with overlap, the slabs whose pass reads no foreign particle (none in the slab or
+        // its two neighbours, ghosts of foreign ones counted)
+        let interior: Vec<bool> = match &relay {
+            Some(r) if r.overlap() => {
+                let mut foreign = vec![false; nslab];
+                for (k, &p) in perm.iter().enumerate() {
+                    let p = p as usize;
+                    let o = if p < n { p } else { ghosts.of[p - n] as usize };
+                    if r.foreign(o) {
+                        foreign[slab_of(k)] = true;
+                    }
+                }
+                (0..nslab)
+                    .map(|s| {
+                        [-1i64, 0, 1].iter().all(|&o| {
+                            let t = s as i64 + o;
+                            let t = if geo.periodic[0] {
+                                t.rem_euclid(nslab as i64)
+                            } else if t < 0 || t >= nslab as i64 {
+                                return true;
+                            } else {
+                                t
+                            };
+                            !foreign[t as usize]
+                        })
+                    })
+                    .collect()
+            }
+            _ => vec![false; nslab],
+        };
         let mut live: Vec<Option<Vec<PairBlock<T>>>> = (0..nslab).map(|_| None).collect();
         let (mut live_bytes, mut live_pairs) = (0usize, 0usize);
         let mut pending: Vec<Vec<usize>> = vec![Vec::new(); np];
@@ -245,71 +303,96 @@ impl Evaluator {
                 let (ready_now, still): (Vec<usize>, Vec<usize>) =
                     pending[p].iter().partition(|&&s| run[p][s] <= k);
                 pending[p] = still;
-                let (have, rebuild): (Vec<usize>, Vec<usize>) =
-                    ready_now.into_iter().partition(|&s| live[s].is_some());
-                for batch in [have, rebuild] {
-                    if batch.is_empty() {
-                        continue;
-                    }
-                    let mut sets: Vec<(usize, Vec<PairBlock<T>>)> = Vec::with_capacity(batch.len());
-                    let missing: Vec<usize> = batch
-                        .iter()
-                        .copied()
-                        .filter(|&s| live[s].is_none())
-                        .collect();
-                    for &s in &batch {
-                        if let Some(b) = live[s].take() {
-                            sets.push((s, b));
+                // a relay point: every earlier pass has run on every slab (the barrier); start
+                // the exchange, run the interior slabs (with overlap), then wait for it
+                let relay_cols = if ready_now.is_empty() {
+                    None
+                } else {
+                    exchange[p].take()
+                };
+                if let (Some(c), Some(r)) = (relay_cols, relay.as_deref_mut()) {
+                    debug_assert_eq!(ready_now.len(), nslab);
+                    r.start(c, work, perm, &ghosts.of);
+                }
+                let (inner, border): (Vec<usize>, Vec<usize>) = if relay_cols.is_some() {
+                    ready_now.into_iter().partition(|&s| interior[s])
+                } else {
+                    (ready_now, Vec::new())
+                };
+                for (phase, slabs) in [inner, border].into_iter().enumerate() {
+                    if relay_cols.is_some() && phase == 1 {
+                        if let Some(r) = relay.as_deref_mut() {
+                            r.finish(work);
                         }
                     }
-                    if !missing.is_empty() {
-                        let rebuilt = build_slabs::<L, T>(
-                            &missing,
-                            n,
-                            grid,
-                            geo,
-                            work,
-                            &kernel,
-                            const_h,
-                            arith,
-                            T::pool(pools),
-                        );
-                        admit(&rebuilt, &mut live_bytes, &mut live_pairs, stats);
-                        sets.extend(rebuilt);
-                    }
-                    pipe.passes[p].visit(RunBatch::<L, T> {
-                        sets: &sets,
-                        sink: Sink {
-                            frame: work,
-                            out,
-                            perm,
-                            u: inp.u,
-                            ghosts,
-                        },
-                        ghosts_by_slab: &ghosts_by_slab,
-                        scratch: &mut scratch[p],
-                        lane: PhantomData,
-                    });
-                    for (s, blocks) in sets {
-                        if p + 1 < np {
-                            park(
-                                s,
-                                blocks,
-                                run[p + 1][s] > k + 1,
-                                &mut live,
-                                &mut live_bytes,
-                                &mut live_pairs,
+                    let (have, rebuild): (Vec<usize>, Vec<usize>) =
+                        slabs.into_iter().partition(|&s| live[s].is_some());
+                    for batch in [have, rebuild] {
+                        if batch.is_empty() {
+                            continue;
+                        }
+                        let mut sets: Vec<(usize, Vec<PairBlock<T>>)> =
+                            Vec::with_capacity(batch.len());
+                        let missing: Vec<usize> = batch
+                            .iter()
+                            .copied()
+                            .filter(|&s| live[s].is_none())
+                            .collect();
+                        for &s in &batch {
+                            if let Some(b) = live[s].take() {
+                                sets.push((s, b));
+                            }
+                        }
+                        if !missing.is_empty() {
+                            let rebuilt = build_slabs::<L, T>(
+                                &missing,
+                                n,
+                                grid,
+                                geo,
+                                work,
+                                &kernel,
+                                const_h,
+                                arith,
                                 T::pool(pools),
                             );
-                            pending[p + 1].push(s);
-                        } else {
-                            release(blocks, &mut live_bytes, &mut live_pairs, T::pool(pools));
+                            admit(&rebuilt, &mut live_bytes, &mut live_pairs, stats);
+                            sets.extend(rebuilt);
+                        }
+                        pipe.passes[p].visit(RunBatch::<L, T> {
+                            sets: &sets,
+                            sink: Sink {
+                                frame: work,
+                                out,
+                                perm,
+                                u: inp.u,
+                                ghosts,
+                            },
+                            ghosts_by_slab: &ghosts_by_slab,
+                            scratch: &mut scratch[p],
+                            lane: PhantomData,
+                        });
+                        for (s, blocks) in sets {
+                            if p + 1 < np {
+                                park(
+                                    s,
+                                    blocks,
+                                    run[p + 1][s] > k + 1,
+                                    &mut live,
+                                    &mut live_bytes,
+                                    &mut live_pairs,
+                                    T::pool(pools),
+                                );
+                                pending[p + 1].push(s);
+                            } else {
+                                release(blocks, &mut live_bytes, &mut live_pairs, T::pool(pools));
+                            }
                         }
                     }
                 }
             }
         }
         debug_assert!(pending.iter().all(|p| p.is_empty()));
+        debug_assert!(exchange.iter().all(|e| e.is_none()));
         count(stats, total_pairs, nslab, width, t0);
     }
 }
