@@ -5,6 +5,7 @@
 //! busy-waits, so 3 ranks are oversubscribed and slow: the scenes are small and short.
 
 mod checkpoint;
+mod thin;
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
