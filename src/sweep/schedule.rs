@@ -20,17 +20,19 @@ use std::time::Instant;
 /// (columns read, columns written, has ghosts). A pass runs on a slab after the pass before it
 /// there (pair data flows through the pipeline in order) and once every earlier pass whose
 /// columns it reads has finished on the slab, its two neighbours and the originals of their
-/// ghosts. With `barrier` (a thin halo, whose exchange needs the earlier pass finished on every
-/// slab) a pass that reads what an earlier one wrote waits for that pass on all slabs.
+/// ghosts. With a thin halo, a pass that reads what an earlier one wrote runs on the `border`
+/// slabs (those whose pass reads a halo particle) only at the last step, after the exchange of
+/// the earlier passes' values, which needs them finished on every slab.
 fn schedule(
     step_of: &[usize],
     passes: &[(Cols, Cols, bool)],
     ghosts_by_slab: &[Vec<(u32, u32, u32)>],
     slab_of: impl Fn(usize) -> usize,
     periodic_x: bool,
-    barrier: bool,
+    border: Option<&[bool]>,
 ) -> Vec<Vec<usize>> {
     let nslab = step_of.len();
+    let last = step_of.iter().copied().max().unwrap_or(0);
     // the latest of `base` over slab s and its two neighbours (wrapping on a periodic x), and
     // of `own` at s
     let over_neighbours = |own: &[usize], base: &[usize]| -> Vec<usize> {
@@ -59,11 +61,6 @@ fn schedule(
             if !passes[q].1.meets(passes[p].0) {
                 continue;
             }
-            if barrier {
-                let last = run[q].iter().copied().max().unwrap_or(0);
-                next.iter_mut().for_each(|n| *n = (*n).max(last));
-                continue;
-            }
             // the step after which every particle of a slab, ghosts included, has q's values
             let mut ready = run[q].clone();
             if passes[q].2 {
@@ -77,10 +74,51 @@ fn schedule(
             for (n, w) in next.iter_mut().zip(over_neighbours(&run[q], &ready)) {
                 *n = (*n).max(w);
             }
+            for (n, &b) in next.iter_mut().zip(border.unwrap_or(&[])) {
+                if b {
+                    *n = last;
+                }
+            }
         }
         run.push(next);
     }
     run
+}
+
+/// The slabs whose pass reads a halo particle of `relay` (one in the slab or its two
+/// neighbours, ghosts of halo particles counted; wrapping on a periodic x).
+fn border_slabs(
+    relay: &dyn Relay,
+    perm: &[u32],
+    n: usize,
+    ghost_of: &[u32],
+    slab_of: impl Fn(usize) -> usize,
+    nslab: usize,
+    periodic_x: bool,
+) -> Vec<bool> {
+    let mut foreign = vec![false; nslab];
+    for (k, &p) in perm.iter().enumerate() {
+        let p = p as usize;
+        let o = if p < n { p } else { ghost_of[p - n] as usize };
+        if relay.foreign(o) {
+            foreign[slab_of(k)] = true;
+        }
+    }
+    (0..nslab)
+        .map(|s| {
+            [-1i64, 0, 1].iter().any(|&o| {
+                let t = s as i64 + o;
+                let t = if periodic_x {
+                    t.rem_euclid(nslab as i64)
+                } else if t < 0 || t >= nslab as i64 {
+                    return false;
+                } else {
+                    t
+                };
+                foreign[t as usize]
+            })
+        })
+        .collect()
 }
 
 /// Runs one pass on a batch of slabs: the pair loop in parallel, then the per-particle hooks.
@@ -212,52 +250,27 @@ impl Evaluator {
                 ghosts_by_slab[slab_of(o)].push((k as u32, o as u32, g as u32));
             }
         }
-        let barrier = relay.is_some();
+        // a thin halo's border slabs, and its exchanges: at the last step, before pass p,
+        // the columns `exchange[p]`
+        let border = relay
+            .as_deref()
+            .map(|r| border_slabs(r, perm, n, &ghosts.of, slab_of, nslab, geo.periodic[0]));
         let run = schedule(
             &step_of,
             &passes,
             &ghosts_by_slab,
             slab_of,
             geo.periodic[0],
-            barrier,
+            border.as_deref(),
         );
-        // a thin halo's exchanges: before pass p, the columns `exchange[p]`
         let mut exchange: Vec<Option<Cols>> = vec![None; np];
-        if barrier {
+        if relay.is_some() {
             for (p, c) in relay_points(&pipe) {
                 exchange[p] = Some(c);
             }
         }
-        // with overlap, the slabs whose pass reads no foreign particle (none in the slab or
-        // its two neighbours, ghosts of foreign ones counted)
-        let interior: Vec<bool> = match &relay {
-            Some(r) if r.overlap() => {
-                let mut foreign = vec![false; nslab];
-                for (k, &p) in perm.iter().enumerate() {
-                    let p = p as usize;
-                    let o = if p < n { p } else { ghosts.of[p - n] as usize };
-                    if r.foreign(o) {
-                        foreign[slab_of(k)] = true;
-                    }
-                }
-                (0..nslab)
-                    .map(|s| {
-                        [-1i64, 0, 1].iter().all(|&o| {
-                            let t = s as i64 + o;
-                            let t = if geo.periodic[0] {
-                                t.rem_euclid(nslab as i64)
-                            } else if t < 0 || t >= nslab as i64 {
-                                return true;
-                            } else {
-                                t
-                            };
-                            !foreign[t as usize]
-                        })
-                    })
-                    .collect()
-            }
-            _ => vec![false; nslab],
-        };
+        let overlap = relay.as_deref().is_some_and(|r| r.overlap());
+        let border = border.unwrap_or_default();
         let mut live: Vec<Option<Vec<PairBlock<T>>>> = (0..nslab).map(|_| None).collect();
         let (mut live_bytes, mut live_pairs) = (0usize, 0usize);
         let mut pending: Vec<Vec<usize>> = vec![Vec::new(); np];
@@ -303,24 +316,24 @@ impl Evaluator {
                 let (ready_now, still): (Vec<usize>, Vec<usize>) =
                     pending[p].iter().partition(|&&s| run[p][s] <= k);
                 pending[p] = still;
-                // a relay point: every earlier pass has run on every slab (the barrier); start
-                // the exchange, run the interior slabs (with overlap), then wait for it
-                let relay_cols = if ready_now.is_empty() {
-                    None
-                } else {
+                // a relay point, at the last step: every earlier pass has run on every slab;
+                // start the exchange, run the slabs that read no halo particle (with overlap
+                // while it is in flight), wait for it, run the border slabs
+                let relay_cols = if k + 1 == groups.len() {
                     exchange[p].take()
+                } else {
+                    None
                 };
                 if let (Some(c), Some(r)) = (relay_cols, relay.as_deref_mut()) {
-                    debug_assert_eq!(ready_now.len(), nslab);
                     r.start(c, work, perm, &ghosts.of);
                 }
-                let (inner, border): (Vec<usize>, Vec<usize>) = if relay_cols.is_some() {
-                    ready_now.into_iter().partition(|&s| interior[s])
+                let (inner, outer): (Vec<usize>, Vec<usize>) = if relay_cols.is_some() {
+                    ready_now.into_iter().partition(|&s| !border[s])
                 } else {
                     (ready_now, Vec::new())
                 };
-                for (phase, slabs) in [inner, border].into_iter().enumerate() {
-                    if relay_cols.is_some() && phase == 1 {
+                for (phase, slabs) in [inner, outer].into_iter().enumerate() {
+                    if relay_cols.is_some() && phase == usize::from(overlap) {
                         if let Some(r) = relay.as_deref_mut() {
                             r.finish(work);
                         }
