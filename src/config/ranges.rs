@@ -22,6 +22,7 @@
 //! | `validation.error_range` | outside the domain | | the norm is over particles |
 //! | `nozzles[k].center` | opening outside the wall | | no particle enters |
 //! | `run.lane`, `run.pair_precision`, `run.pair_arithmetic` | a name not in `scalar`/`f64x4`/`f64x8`, `f64`/`f32`, `f64`/`f32` (refused when parsed) | | the lanes and precisions compiled in |
+//! | `run.halo`, `run.halo_overlap` | a name not in `deep`/`thin`/`auto`, not a boolean (refused when parsed) | | the halo depths implemented (`crate::domain::thin`) |
 //! | `regions[k].rho`, `nozzles[k].rho`, `fluids[k].eos.temperature` | off a tabulated EOS (`off_table = "error"`) | off the table (`"clamp"`, `"extrapolate"`) | the run stops / clamps or extrapolates |
 
 use super::{IntegratorKind, Scene, Validation};

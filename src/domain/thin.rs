@@ -32,9 +32,11 @@ pub enum HaloDepth {
 }
 
 /// Measured extra cost of a thin halo's right-hand side over a deep one's on the same
-/// particles, as a fraction: the pair data rebuilt after each barrier and the waits at the
-/// barriers (docs/mpi.md "Halo depth").
-pub const THIN_OVERHEAD: f64 = 0.35;
+/// particles, as a fraction: the border slabs' pair data built twice, the extra exchanges and
+/// the wait for the neighbours' end of sweep. The mean of three loaded-machine measurements
+/// (−0.18, +0.38, +0.15: `tools/halo_depth`, docs/mpi.md "Halo depth"); to be replaced by a
+/// quiet machine's.
+pub const THIN_OVERHEAD: f64 = 0.1;
 
 /// The halo for `choice` given all ranks' x extents, the largest support and `passes` chained
 /// passes: `auto` predicts each rank's evaluated particles relative to its own, 1 + s·P·H/w
@@ -299,7 +301,7 @@ mod tests {
             choose(HaloChoice::Auto, false, 3, &wide, h, false),
             HaloDepth::Deep
         );
-        // slabs 4 H wide between two neighbours: deep evaluates 1 + 2·3/4 = 2.5×, thin 1.5 × 1.35
+        // slabs 4 H wide between two neighbours: deep evaluates 1 + 2·3/4 = 2.5×, thin 1.5 × 1.1
         let narrow: Vec<(f64, f64)> = (0..4)
             .map(|r| (4.0 * r as f64, 4.0 * r as f64 + 4.0))
             .collect();
