@@ -5,9 +5,10 @@
 //! owner computed them with the particle's whole neighbourhood, in the global (key, id) order,
 //! so they are the serial run's bits, and so is every owned result.
 //!
-//! The sweep runs a pass that follows a relay point on every slab at once (a barrier); with
-//! `run.halo_overlap` the exchange runs on a communication thread while the pass runs on the
-//! slabs that read no halo particle.
+//! The sweep runs a pass that follows a relay point fused with the earlier ones on the slabs
+//! that read no halo particle, and on the border slabs only at its last step, after the
+//! exchange; with `run.halo_overlap` the exchange runs on a communication thread while the
+//! pass runs on that step's other slabs.
 
 use super::{Comm, Decomp};
 use crate::config::HaloChoice;
