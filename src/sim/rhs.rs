@@ -177,6 +177,22 @@ impl Simulation {
                         })
                     })
                     .collect();
+                // the auto rule weighs the x faces' bands of slabs; on a rank grid it keeps the
+                // deep halo (`run.halo = "thin"` still applies there)
+                let run = &self.scene.run;
+                let choice = match run.halo {
+                    crate::config::HaloChoice::Auto if !slabs => crate::config::HaloChoice::Deep,
+                    c => c,
+                };
+                let xs: Vec<(f64, f64)> = extents.iter().map(|b| b[0]).collect();
+                let mode = crate::domain::thin::choose(
+                    choice,
+                    run.halo_overlap,
+                    self.eval.stencil_passes(),
+                    &xs,
+                    h_max,
+                    self.eval.geo.periodic[0],
+                );
                 crate::domain::eval_distributed(
                     &mut self.eval,
                     p,
@@ -184,6 +200,7 @@ impl Simulation {
                     &inp,
                     &extents,
                     h_max,
+                    mode,
                     out,
                 );
             }

@@ -5,6 +5,7 @@
 //! p − 1 wrote at neighbours, so it runs on slab s once pass p − 1 has finished on s, on the
 //! slabs either side, and on the originals of their wall ghosts (when pass p − 1 has ghosts).
 
+use super::relay::{relay_points, Relay};
 use super::{admit, build_slabs, park, release, Evaluator, RhsStats};
 use crate::pairs::{Frame, PairBlock, PairReal};
 use crate::physics::pipeline::Visit;
@@ -19,15 +20,19 @@ use std::time::Instant;
 /// (columns read, columns written, has ghosts). A pass runs on a slab after the pass before it
 /// there (pair data flows through the pipeline in order) and once every earlier pass whose
 /// columns it reads has finished on the slab, its two neighbours and the originals of their
-/// ghosts.
+/// ghosts. With a thin halo, a pass that reads what an earlier one wrote runs on the `border`
+/// slabs (those whose pass reads a halo particle) only at the last step, after the exchange of
+/// the earlier passes' values, which needs them finished on every slab.
 fn schedule(
     step_of: &[usize],
     passes: &[(Cols, Cols, bool)],
     ghosts_by_slab: &[Vec<(u32, u32, u32)>],
     slab_of: impl Fn(usize) -> usize,
     periodic_x: bool,
+    border: Option<&[bool]>,
 ) -> Vec<Vec<usize>> {
     let nslab = step_of.len();
+    let last = step_of.iter().copied().max().unwrap_or(0);
     // the latest of `base` over slab s and its two neighbours (wrapping on a periodic x), and
     // of `own` at s
     let over_neighbours = |own: &[usize], base: &[usize]| -> Vec<usize> {
@@ -69,10 +74,51 @@ fn schedule(
             for (n, w) in next.iter_mut().zip(over_neighbours(&run[q], &ready)) {
                 *n = (*n).max(w);
             }
+            for (n, &b) in next.iter_mut().zip(border.unwrap_or(&[])) {
+                if b {
+                    *n = last;
+                }
+            }
         }
         run.push(next);
     }
     run
+}
+
+/// The slabs whose pass reads a halo particle of `relay` (one in the slab or its two
+/// neighbours, ghosts of halo particles counted; wrapping on a periodic x).
+fn border_slabs(
+    relay: &dyn Relay,
+    perm: &[u32],
+    n: usize,
+    ghost_of: &[u32],
+    slab_of: impl Fn(usize) -> usize,
+    nslab: usize,
+    periodic_x: bool,
+) -> Vec<bool> {
+    let mut foreign = vec![false; nslab];
+    for (k, &p) in perm.iter().enumerate() {
+        let p = p as usize;
+        let o = if p < n { p } else { ghost_of[p - n] as usize };
+        if relay.foreign(o) {
+            foreign[slab_of(k)] = true;
+        }
+    }
+    (0..nslab)
+        .map(|s| {
+            [-1i64, 0, 1].iter().any(|&o| {
+                let t = s as i64 + o;
+                let t = if periodic_x {
+                    t.rem_euclid(nslab as i64)
+                } else if t < 0 || t >= nslab as i64 {
+                    return false;
+                } else {
+                    t
+                };
+                foreign[t as usize]
+            })
+        })
+        .collect()
 }
 
 /// Runs one pass on a batch of slabs: the pair loop in parallel, then the per-particle hooks.
@@ -130,7 +176,12 @@ impl Visit for Begin<'_> {
 
 impl Evaluator {
     /// [`Evaluator::eval`] for lane `L` and stored pair precision `T`.
-    pub(super) fn eval_t<L: Lane, T: PairReal>(&mut self, inp: &RhsInput, out: &mut RhsOutput) {
+    pub(super) fn eval_t<L: Lane, T: PairReal>(
+        &mut self,
+        inp: &RhsInput,
+        out: &mut RhsOutput,
+        mut relay: Option<&mut dyn Relay>,
+    ) {
         let t0 = Instant::now();
         let cols = {
             let pipe = Pipeline::new(&self.phys);
@@ -199,7 +250,27 @@ impl Evaluator {
                 ghosts_by_slab[slab_of(o)].push((k as u32, o as u32, g as u32));
             }
         }
-        let run = schedule(&step_of, &passes, &ghosts_by_slab, slab_of, geo.periodic[0]);
+        // a thin halo's border slabs, and its exchanges: at the last step, before pass p,
+        // the columns `exchange[p]`
+        let border = relay
+            .as_deref()
+            .map(|r| border_slabs(r, perm, n, &ghosts.of, slab_of, nslab, geo.periodic[0]));
+        let run = schedule(
+            &step_of,
+            &passes,
+            &ghosts_by_slab,
+            slab_of,
+            geo.periodic[0],
+            border.as_deref(),
+        );
+        let mut exchange: Vec<Option<Cols>> = vec![None; np];
+        if relay.is_some() {
+            for (p, c) in relay_points(&pipe) {
+                exchange[p] = Some(c);
+            }
+        }
+        let overlap = relay.as_deref().is_some_and(|r| r.overlap());
+        let border = border.unwrap_or_default();
         let mut live: Vec<Option<Vec<PairBlock<T>>>> = (0..nslab).map(|_| None).collect();
         let (mut live_bytes, mut live_pairs) = (0usize, 0usize);
         let mut pending: Vec<Vec<usize>> = vec![Vec::new(); np];
@@ -245,71 +316,96 @@ impl Evaluator {
                 let (ready_now, still): (Vec<usize>, Vec<usize>) =
                     pending[p].iter().partition(|&&s| run[p][s] <= k);
                 pending[p] = still;
-                let (have, rebuild): (Vec<usize>, Vec<usize>) =
-                    ready_now.into_iter().partition(|&s| live[s].is_some());
-                for batch in [have, rebuild] {
-                    if batch.is_empty() {
-                        continue;
-                    }
-                    let mut sets: Vec<(usize, Vec<PairBlock<T>>)> = Vec::with_capacity(batch.len());
-                    let missing: Vec<usize> = batch
-                        .iter()
-                        .copied()
-                        .filter(|&s| live[s].is_none())
-                        .collect();
-                    for &s in &batch {
-                        if let Some(b) = live[s].take() {
-                            sets.push((s, b));
+                // a relay point, at the last step: every earlier pass has run on every slab;
+                // start the exchange, run the slabs that read no halo particle (with overlap
+                // while it is in flight), wait for it, run the border slabs
+                let relay_cols = if k + 1 == groups.len() {
+                    exchange[p].take()
+                } else {
+                    None
+                };
+                if let (Some(c), Some(r)) = (relay_cols, relay.as_deref_mut()) {
+                    r.start(c, work, perm, &ghosts.of);
+                }
+                let (inner, outer): (Vec<usize>, Vec<usize>) = if relay_cols.is_some() {
+                    ready_now.into_iter().partition(|&s| !border[s])
+                } else {
+                    (ready_now, Vec::new())
+                };
+                for (phase, slabs) in [inner, outer].into_iter().enumerate() {
+                    if relay_cols.is_some() && phase == usize::from(overlap) {
+                        if let Some(r) = relay.as_deref_mut() {
+                            r.finish(work);
                         }
                     }
-                    if !missing.is_empty() {
-                        let rebuilt = build_slabs::<L, T>(
-                            &missing,
-                            n,
-                            grid,
-                            geo,
-                            work,
-                            &kernel,
-                            const_h,
-                            arith,
-                            T::pool(pools),
-                        );
-                        admit(&rebuilt, &mut live_bytes, &mut live_pairs, stats);
-                        sets.extend(rebuilt);
-                    }
-                    pipe.passes[p].visit(RunBatch::<L, T> {
-                        sets: &sets,
-                        sink: Sink {
-                            frame: work,
-                            out,
-                            perm,
-                            u: inp.u,
-                            ghosts,
-                        },
-                        ghosts_by_slab: &ghosts_by_slab,
-                        scratch: &mut scratch[p],
-                        lane: PhantomData,
-                    });
-                    for (s, blocks) in sets {
-                        if p + 1 < np {
-                            park(
-                                s,
-                                blocks,
-                                run[p + 1][s] > k + 1,
-                                &mut live,
-                                &mut live_bytes,
-                                &mut live_pairs,
+                    let (have, rebuild): (Vec<usize>, Vec<usize>) =
+                        slabs.into_iter().partition(|&s| live[s].is_some());
+                    for batch in [have, rebuild] {
+                        if batch.is_empty() {
+                            continue;
+                        }
+                        let mut sets: Vec<(usize, Vec<PairBlock<T>>)> =
+                            Vec::with_capacity(batch.len());
+                        let missing: Vec<usize> = batch
+                            .iter()
+                            .copied()
+                            .filter(|&s| live[s].is_none())
+                            .collect();
+                        for &s in &batch {
+                            if let Some(b) = live[s].take() {
+                                sets.push((s, b));
+                            }
+                        }
+                        if !missing.is_empty() {
+                            let rebuilt = build_slabs::<L, T>(
+                                &missing,
+                                n,
+                                grid,
+                                geo,
+                                work,
+                                &kernel,
+                                const_h,
+                                arith,
                                 T::pool(pools),
                             );
-                            pending[p + 1].push(s);
-                        } else {
-                            release(blocks, &mut live_bytes, &mut live_pairs, T::pool(pools));
+                            admit(&rebuilt, &mut live_bytes, &mut live_pairs, stats);
+                            sets.extend(rebuilt);
+                        }
+                        pipe.passes[p].visit(RunBatch::<L, T> {
+                            sets: &sets,
+                            sink: Sink {
+                                frame: work,
+                                out,
+                                perm,
+                                u: inp.u,
+                                ghosts,
+                            },
+                            ghosts_by_slab: &ghosts_by_slab,
+                            scratch: &mut scratch[p],
+                            lane: PhantomData,
+                        });
+                        for (s, blocks) in sets {
+                            if p + 1 < np {
+                                park(
+                                    s,
+                                    blocks,
+                                    run[p + 1][s] > k + 1,
+                                    &mut live,
+                                    &mut live_bytes,
+                                    &mut live_pairs,
+                                    T::pool(pools),
+                                );
+                                pending[p + 1].push(s);
+                            } else {
+                                release(blocks, &mut live_bytes, &mut live_pairs, T::pool(pools));
+                            }
                         }
                     }
                 }
             }
         }
         debug_assert!(pending.iter().all(|p| p.is_empty()));
+        debug_assert!(exchange.iter().all(|e| e.is_none()));
         count(stats, total_pairs, nslab, width, t0);
     }
 }

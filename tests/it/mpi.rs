@@ -6,6 +6,7 @@
 
 mod checkpoint;
 mod grid;
+mod thin;
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
