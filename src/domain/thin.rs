@@ -34,10 +34,10 @@ pub enum HaloDepth {
 
 /// Measured extra cost of a thin halo's right-hand side over a deep one's on the same
 /// particles, as a fraction: the border slabs' pair data built twice, the extra exchanges and
-/// the wait for the neighbours' end of sweep. The mean of three loaded-machine measurements
-/// (−0.18, +0.38, +0.15: `tools/halo_depth`, docs/mpi.md "Halo depth"); to be replaced by a
-/// quiet machine's.
-pub const THIN_OVERHEAD: f64 = 0.1;
+/// the wait for the neighbours' end of sweep. The mean of three quiet-machine measurements
+/// (+0.48, +0.40, +0.04: `tools/halo_depth 40 2`, docs/mpi.md "Halo depth"; the loaded
+/// machine's had given 0.1).
+pub const THIN_OVERHEAD: f64 = 0.3;
 
 /// The halo for `choice` given all ranks' x extents, the largest support and `passes` chained
 /// passes: `auto` predicts each rank's evaluated particles relative to its own, 1 + s·P·H/w
@@ -302,7 +302,7 @@ mod tests {
             choose(HaloChoice::Auto, false, 3, &wide, h, false),
             HaloDepth::Deep
         );
-        // slabs 4 H wide between two neighbours: deep evaluates 1 + 2·3/4 = 2.5×, thin 1.5 × 1.1
+        // slabs 4 H wide between two neighbours: deep evaluates 1 + 2·3/4 = 2.5×, thin 1.5 × 1.3
         let narrow: Vec<(f64, f64)> = (0..4)
             .map(|r| (4.0 * r as f64, 4.0 * r as f64 + 4.0))
             .collect();
