@@ -75,6 +75,23 @@ fn ids(dir: &Path) -> Vec<u64> {
     ids
 }
 
+/// The summary of the run in `dir` on `ranks` ranks, after asserting its world size and that
+/// its particle ids and `final.csv` are the serial run's (`want`: ids and bytes).
+fn assert_serial_run(dir: &Path, ranks: usize, want: (&[u64], &[u8]), what: &str) -> Value {
+    let s = summary(dir);
+    assert_eq!(
+        s["ranks"].as_u64(),
+        Some(ranks as u64),
+        "{what}: world size"
+    );
+    assert_eq!(ids(dir), want.0, "{what}: particles lost or added");
+    assert!(
+        bytes(dir) == want.1,
+        "{what}: final.csv differs from the serial run"
+    );
+    s
+}
+
 /// The scene on 1, 2 and 3 ranks gives final.csv byte for byte as the serial start, the same
 /// particles, and totals that agree to round-off, each rank having created only about its
 /// share of the particles at set-up; returns the 3-rank summary.
@@ -85,17 +102,8 @@ fn rank_independent(scene: &str, tag: &str, sets: &[&str]) -> Value {
     let mut last = Value::Null;
     for ranks in 1..=3 {
         let d = run(scene, ranks, tag, sets);
-        let s = summary(&d);
-        assert_eq!(s["ranks"].as_u64(), Some(ranks as u64), "world size");
-        assert_eq!(
-            ids(&d),
-            ref_ids,
-            "{scene}: particles lost or added on {ranks} ranks"
-        );
-        assert!(
-            bytes(&d) == ref_bytes,
-            "{scene}: final.csv on {ranks} ranks differs from the serial run"
-        );
+        let what = format!("{scene} on {ranks} ranks");
+        let s = assert_serial_run(&d, ranks, (&ref_ids, &ref_bytes), &what);
         assert_eq!(s["steps"], ref_sum["steps"]);
         // a jet's fragment statistics, computed on the gathered state: the same bytes
         let frag = |d: &Path| std::fs::read(d.join("fragments.csv")).ok();

@@ -5,7 +5,7 @@
 //! slabs, and a slab set and a serial checkpoint on grids, as the uninterrupted run. The machine has 2 cores and MPICH
 //! busy-waits, so 4 ranks are slow: the scenes are small and short.
 
-use super::{bytes, ids, run, summary};
+use super::{assert_serial_run, bytes, ids, run, summary};
 use serde_json::Value;
 use std::path::Path;
 
@@ -28,17 +28,8 @@ fn grid_independent(scene: &str, tag: &str, sets: &[&str], grids: &[(usize, &str
         }
         let d = run(scene, ranks, &format!("{tag}{k}"), &s);
         let grid = if grid.is_empty() { "slabs" } else { grid };
-        let sum = summary(&d);
-        assert_eq!(sum["ranks"].as_u64(), Some(ranks as u64), "world size");
-        assert_eq!(
-            ids(&d),
-            want_ids,
-            "{scene} on {grid}: particles lost or added"
-        );
-        assert!(
-            bytes(&d) == want,
-            "{scene}: final.csv on {ranks} ranks as {grid} differs from the serial run"
-        );
+        let what = format!("{scene} on {ranks} ranks as {grid}");
+        let sum = assert_serial_run(&d, ranks, (&want_ids, &want), &what);
         let per: Vec<u64> = sum["particles_per_rank"]
             .as_array()
             .unwrap()
