@@ -295,11 +295,13 @@ pub(super) fn write_file(path: &Path, st: &State, pause: Option<Duration>) -> Re
     for (k, (_, _, _, bytes)) in secs.iter().enumerate() {
         if k == secs.len() / 2 {
             if let Some(d) = pause {
-                eprintln!(
-                    "checkpoint: test pause inside write of {} (pid {})",
+                // one write call, so an MPI launcher's merged stderr keeps the line whole
+                let line = format!(
+                    "checkpoint: test pause inside write of {} (pid {})\n",
                     tmp.display(),
                     std::process::id()
                 );
+                let _ = std::io::Write::write_all(&mut std::io::stderr(), line.as_bytes());
                 std::thread::sleep(d);
             }
         }
