@@ -1,5 +1,6 @@
-//! The shape of `src/` (issue 14): no import cycle between top-level modules, physics below the
-//! sweep, no source file over 800 lines, no environment variable read outside `main.rs`.
+//! The shape of the project (issue 14): no import cycle between top-level modules, physics below
+//! the sweep, no source file over 800 lines, no environment variable read outside `main.rs`, a
+//! short README whose links resolve, no unused dependency.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -155,4 +156,83 @@ fn environment_read_only_in_main() {
         .map(|p| p.display().to_string())
         .collect();
     assert!(readers.is_empty(), "environment read in {readers:?}");
+}
+
+/// README is the short entry page of issue 14 (≤ 250 lines) and each `docs/` or `tools/` file
+/// it links to exists.
+#[test]
+fn readme_is_short_and_its_links_resolve() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let n = readme.lines().count();
+    assert!(
+        n <= 250,
+        "README.md has {n} lines (at most 250; the rest belongs in docs/)"
+    );
+    let missing: Vec<&str> = readme
+        .split("](")
+        .skip(1)
+        .filter_map(|rest| rest.split(')').next())
+        .filter(|target| !target.starts_with("http"))
+        .map(|target| target.split('#').next().unwrap())
+        .filter(|path| !root.join(path).exists())
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "README.md links to missing files: {missing:?}"
+    );
+}
+
+/// Every `[dependencies]` crate of Cargo.toml is named in `src/` (issue 14: no unused
+/// dependency in `cargo tree`), and the dev-dependencies in `benches/` or `tests/`.
+#[test]
+fn every_dependency_is_used() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let manifest = std::fs::read_to_string(root.join("Cargo.toml")).unwrap();
+    let table = |name: &str| -> Vec<String> {
+        let head = format!("[{name}]");
+        let Some(start) = manifest.find(&head) else {
+            return Vec::new();
+        };
+        manifest[start + head.len()..]
+            .lines()
+            .take_while(|l| !l.starts_with('['))
+            .filter_map(|l| l.split_once('=').map(|(k, _)| k.trim().replace('-', "_")))
+            .filter(|k| !k.is_empty() && !k.starts_with('#'))
+            .collect()
+    };
+    let text_under = |dirs: &[&str]| -> String {
+        let mut all = String::new();
+        for d in dirs {
+            let mut stack = vec![root.join(d)];
+            while let Some(p) = stack.pop() {
+                if p.is_dir() {
+                    stack.extend(std::fs::read_dir(&p).unwrap().map(|e| e.unwrap().path()));
+                } else if p.extension().is_some_and(|e| e == "rs") {
+                    all.push_str(&std::fs::read_to_string(&p).unwrap());
+                }
+            }
+        }
+        all
+    };
+    let named = |text: &str, krate: &str| {
+        text.contains(&format!("{krate}::")) || text.contains(&format!("use {krate}"))
+    };
+    let src = text_under(&["src"]);
+    let dev = text_under(&["benches", "tests"]);
+    let deps = table("dependencies");
+    assert!(deps.len() >= 10, "parsed {deps:?} from Cargo.toml");
+    let unused: Vec<&String> = deps.iter().filter(|k| !named(&src, k)).collect();
+    let dev_unused: Vec<String> = table("dev-dependencies")
+        .into_iter()
+        .filter(|k| !named(&dev, k))
+        .collect();
+    assert!(
+        unused.is_empty(),
+        "dependencies not named in src/: {unused:?}"
+    );
+    assert!(
+        dev_unused.is_empty(),
+        "dev-dependencies not named in benches/ or tests/: {dev_unused:?}"
+    );
 }
