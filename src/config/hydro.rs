@@ -89,6 +89,22 @@ pub struct SurfaceTension {
     pub fluids: [String; 2],
     /// σ [N/m in 3-D; N in 2-D, per unit depth].
     pub sigma: f64,
+    /// The pair colour c̃_ij of the colour gradient (default `density`).
+    #[serde(default)]
+    pub pair_colour: PairColour,
+}
+
+/// The inter-particle colour c̃_ij of a fluid pair's colour gradient (c_i = 0, c_j = 1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PairColour {
+    /// c̃_ij = ρ_i/(ρ_i + ρ_j) (Adami, Hu & Adams 2010, eq. 15): most of the gradient on the
+    /// dense side, which keeps the light phase's accelerations small at large density ratios.
+    #[default]
+    Density,
+    /// c̃_ij = ½: the gradient split evenly between the two sides of the interface, so the
+    /// stress's centroid sits on the interface (no first-order shift of the Laplace jump).
+    Half,
 }
 
 /// What each fluid's EOS is evaluated on in a multi-fluid scene (paper §1.3, after Ott 1999).

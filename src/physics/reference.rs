@@ -302,7 +302,8 @@ pub fn evaluate(
         }
     }
     // surface tension (Hu & Adams 2006; Adami et al. 2010 eq. 15): for i of fluid k and each l
-    // with σ_kl > 0, ∇c^l_i = V_i⁻¹ Σ_{j∈l} (V_i² + V_j²) ρ_i/(ρ_i + ρ_j) ∇_iW_ij, then
+    // with σ_kl > 0, ∇c^l_i = V_i⁻¹ Σ_{j∈l} (V_i² + V_j²) c̃_ij ∇_iW_ij (c̃ = ρ_i/(ρ_i + ρ_j), or ½
+    // with pair_colour = "half"), then
     // Π_i = Σ_l σ_kl (|∇c^l|²/d I − ∇c^l ⊗ ∇c^l)/|∇c^l|; the ghosts' mirrored (s_a s_b Π_ab)
     let mut cap = vec![[0.0f64; 9]; nall];
     if let Some(tab) = &phys.sigma {
@@ -319,7 +320,11 @@ pub fn evaluate(
                         continue;
                     }
                     let (vi, vj) = (frame.vol[i], frame.vol[j]);
-                    let ct = frame.rho[i] / (frame.rho[i] + frame.rho[j]);
+                    let ct = if tab.half(ki, l) {
+                        0.5
+                    } else {
+                        frame.rho[i] / (frame.rho[i] + frame.rho[j])
+                    };
                     for a in 0..dim {
                         g[a] += (vi * vi + vj * vj) * ct * f * dx[a] / vi;
                     }

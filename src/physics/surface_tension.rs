@@ -4,8 +4,9 @@
 //!
 //! 1. [`ColourGradient`]: for particle i of fluid k and each fluid l with σ_kl > 0, the gradient
 //!    of l's colour (c_j = 1 for j ∈ l, c_i = 0) with the pair-volume weighting and the
-//!    density-weighted pair colour c̃_ij = ρ_i c_j/(ρ_i + ρ_j) (Adami et al. eq. 15):
-//!    ∇c^l_i = V_i⁻¹ Σ_{j∈l} (V_i² + V_j²) ρ_i/(ρ_i + ρ_j) ∇_iW_ij. Only other-fluid neighbours
+//!    density-weighted pair colour c̃_ij = ρ_i c_j/(ρ_i + ρ_j) (Adami et al. eq. 15), or ½ where
+//!    the pair's `pair_colour = "half"`:
+//!    ∇c^l_i = V_i⁻¹ Σ_{j∈l} (V_i² + V_j²) c̃_ij ∇_iW_ij. Only other-fluid neighbours
 //!    enter, so the bulk gets exactly zero (Adami's one-colour sum differs by a zeroth-order
 //!    lattice error). Then the stress Π_i = Σ_l σ_kl |∇c^l_i| (I/d − n̂n̂), n̂ = ∇c/|∇c|, into
 //!    the frame column [`Col::Capillary`].
@@ -32,6 +33,8 @@ pub struct SigmaTable {
     pub nf: usize,
     /// σ_kl, row-major nf × nf.
     pub sigma: Vec<f64>,
+    /// Pair colour ½ instead of ρ_i/(ρ_i + ρ_j) for the pair (k, l), row-major nf × nf.
+    pub half: Vec<bool>,
 }
 
 impl SigmaTable {
@@ -40,18 +43,27 @@ impl SigmaTable {
         let st = st.filter(|s| !s.is_empty())?;
         let nf = names.len();
         let mut sigma = vec![0.0; nf * nf];
+        let mut half = vec![false; nf * nf];
         for e in st {
             let k = names.iter().position(|n| *n == e.fluids[0])?;
             let l = names.iter().position(|n| *n == e.fluids[1])?;
             sigma[k * nf + l] = e.sigma;
             sigma[l * nf + k] = e.sigma;
+            let h = e.pair_colour == crate::config::PairColour::Half;
+            half[k * nf + l] = h;
+            half[l * nf + k] = h;
         }
-        Some(SigmaTable { nf, sigma })
+        Some(SigmaTable { nf, sigma, half })
     }
     /// σ_kl.
     #[inline]
     pub fn get(&self, k: usize, l: usize) -> f64 {
         self.sigma[k * self.nf + l]
+    }
+    /// True when the pair (k, l) takes the pair colour ½.
+    #[inline]
+    pub fn half(&self, k: usize, l: usize) -> bool {
+        self.half[k * self.nf + l]
     }
 }
 
@@ -106,14 +118,20 @@ fn colour_pass<L: Lane, T: PairReal, const D: usize>(
         let mut pi = [0.0; 9];
         for l in (0..nf).filter(|&l| table.get(k, l) > 0.0) {
             let (vi2, rho_i, fl) = (L::splat(vi * vi), L::splat(rhoi), L::splat(l as f64));
+            let half = table.half(k, l);
             let mut g = [L::splat(0.0); 3];
             let mut kk = s;
             while kk < e {
                 let jj = &blk.j[kk..];
                 let df = L::gather(&w.fluid, jj) - fl;
                 let vj = L::gather(&w.vol, jj);
-                let c = (vj.mul_add(vj, vi2)) * rho_i / (rho_i + L::gather(&w.rho, jj))
-                    * T::load::<L>(&blk.f[kk..]);
+                let a = vj.mul_add(vj, vi2);
+                let ac = if half {
+                    a * L::splat(0.5)
+                } else {
+                    a * rho_i / (rho_i + L::gather(&w.rho, jj))
+                };
+                let c = ac * T::load::<L>(&blk.f[kk..]);
                 // j ∈ l: the fluid indices are whole numbers
                 let c = L::select_lt(df * df, L::splat(0.25), c, L::splat(0.0));
                 for b in 0..D {

@@ -7,7 +7,7 @@
 use crate::physics::{
     check_against_reference, jiggle, max_rel, sweep_and_reference, two_fluid_scene_with,
 };
-use jetsph::config::{load, LoadedScene, SurfaceTension};
+use jetsph::config::{load, LoadedScene, PairColour, SurfaceTension};
 use jetsph::particles::Field;
 use jetsph::sim::Simulation;
 use jetsph::sweep::RhsOutput;
@@ -18,13 +18,25 @@ use std::path::Path;
 const TAIT: &str = "kind = \"tait\", rho0 = 10.0, c0 = 20.0, gamma = 7.0, p0 = 1.0";
 
 /// The two-fluid scene (flat interface at y = 0.5, jiggled by the caller) with σ between the
-/// fluids, or without.
+/// fluids and the density-weighted pair colour, or without σ.
 fn st_scene(boundary: &str, multiphase: &str, av: bool, sigma: Option<f64>) -> LoadedScene {
+    st_scene_with(boundary, multiphase, av, sigma, PairColour::Density)
+}
+
+/// [`st_scene`] with the pair colour `colour`.
+fn st_scene_with(
+    boundary: &str,
+    multiphase: &str,
+    av: bool,
+    sigma: Option<f64>,
+    pair_colour: PairColour,
+) -> LoadedScene {
     let mut l = two_fluid_scene_with(boundary, multiphase, av, 16, TAIT);
     l.scene.hydro.surface_tension = sigma.map(|sigma| {
         vec![SurfaceTension {
             fluids: ["heavy".into(), "light".into()],
             sigma,
+            pair_colour,
         }]
     });
     l
@@ -47,7 +59,8 @@ fn wave(sim: &mut Simulation) {
 /// The sweep (scalar, f64x4 with windows 1 and 8, f64x8 with window 2; f64 and f32 pairs)
 /// against the O(N²) reference on a jiggled two-fluid scene with a wavy interface and σ = 5,
 /// with walls and periodic axes, with and without artificial viscosity, with Ott's
-/// fraction-weighted mixture and with the sharp option. Tolerances as for every pass: ρ 1e-13
+/// fraction-weighted mixture and with the sharp option, with both pair colours (the ½ colour
+/// must change dv/dt against the density-weighted one). Tolerances as for every pass: ρ 1e-13
 /// and the derivatives 1e-11 of their largest value with f64 pairs, 1e-6 and 1e-5 with f32.
 /// The surface tension must change dv/dt by more than 1e-2 of its largest value.
 #[test]
@@ -59,9 +72,20 @@ fn surface_tension_sweep_matches_reference() {
             wave(&mut off);
             let mut out_off = RhsOutput::default();
             off.rhs(None, &mut out_off);
-            for (lane, window, prec, arith) in crate::util::SWEEP_VARIANTS {
-                let tag = format!("{mp} {b} av={av} {lane:?} window {window} {prec:?} {arith:?}");
-                let mut sim = Simulation::new(&st_scene(b, mp, av, Some(5.0))).unwrap();
+            let mut dens = Simulation::new(&st_scene(b, mp, av, Some(5.0))).unwrap();
+            jiggle(&mut dens, 0.01);
+            wave(&mut dens);
+            let mut out_dens = RhsOutput::default();
+            dens.rhs(None, &mut out_dens);
+            for ((lane, window, prec, arith), colour) in crate::util::SWEEP_VARIANTS
+                .into_iter()
+                .flat_map(|v| [(v, PairColour::Density), (v, PairColour::Half)])
+            {
+                let tag = format!(
+                    "{mp} {b} av={av} {lane:?} window {window} {prec:?} {arith:?} {colour:?}"
+                );
+                let scene = st_scene_with(b, mp, av, Some(5.0), colour);
+                let mut sim = Simulation::new(&scene).unwrap();
                 jiggle(&mut sim, 0.01);
                 wave(&mut sim);
                 sim.eval.lane = lane;
@@ -74,6 +98,10 @@ fn surface_tension_sweep_matches_reference() {
                 let change =
                     max_rel(&out_off.a[1], &out.a[1]).max(max_rel(&out_off.a[0], &out.a[0]));
                 assert!(change > 1e-2, "{tag}: σ changes dv/dt by only {change:e}");
+                if colour == PairColour::Half {
+                    let c = max_rel(&out_dens.a[1], &out.a[1]);
+                    assert!(c > 1e-3, "{tag}: the ½ colour changes dv/dt by only {c:e}");
+                }
             }
         }
     }
@@ -104,6 +132,13 @@ fn surface_tension_conserves_momentum_by_one_rhs() {
     }
 }
 
+/// The static droplet's earlier setting (30 neighbours, the density-weighted pair colour), which
+/// the scene's ½ colour and 70 neighbours replaced; the other capillary scenes keep it.
+const EARLIER: [&str; 2] = [
+    "kernel.neighbours=30",
+    "hydro.surface_tension.0.pair_colour=\"density\"",
+];
+
 /// Loads `configs/droplet_laplace.toml` with `set`.
 fn droplet_scene(set: &[String]) -> LoadedScene {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/droplet_laplace.toml");
@@ -115,11 +150,19 @@ fn droplet_scene(set: &[String]) -> LoadedScene {
 /// the cut y = y_c: ∫ Π·(−ŷ) dx with Π = σ|∇c|(I/d − n̂n̂) and n̂ = ±x̂ where the cut crosses the
 /// interface, so −(σ/d) ∫|∇c| dx = −2σ/d over the two crossings (−1 here: σ = 1, d = 2; the
 /// (I − n̂n̂) form would give −2σ, the pressure taking up the difference inside the band).
-/// Measured −0.981 (−1.9 %) at 30 particles across; bound 5 %.
+/// Measured at 30 particles across: −0.981 (−1.9 %) with the earlier setting, −0.991 (−0.95 %)
+/// with the scene's; bound 5 %.
 #[test]
 fn droplet_capillary_pull_across_a_chord_is_two_sigma_over_d() {
-    let l = droplet_scene(&[]);
-    let mut on = Simulation::new(&l).unwrap();
+    let earlier: Vec<String> = EARLIER.iter().map(|s| s.to_string()).collect();
+    for (name, set) in [("the scene", Vec::new()), ("earlier setting", earlier)] {
+        chord_pull(name, &droplet_scene(&set));
+    }
+}
+
+/// Σ_(y > 0.5) m a_y of σ alone against −2σ/d (bound 5 %).
+fn chord_pull(name: &str, l: &LoadedScene) {
+    let mut on = Simulation::new(l).unwrap();
     let mut l0 = l.clone();
     l0.scene.hydro.surface_tension = None;
     let mut off = Simulation::new(&l0).unwrap();
@@ -135,10 +178,13 @@ fn droplet_capillary_pull_across_a_chord_is_two_sigma_over_d() {
     let sigma = l.scene.hydro.surface_tension.as_ref().unwrap()[0].sigma;
     let want = -2.0 * sigma / 2.0;
     println!(
-        "Σ_(y>0.5) m a_y = {fy:.4e} against −2σ/d = {want:.4e} ({:+.2} %, bound 5 %)",
+        "{name}: Σ_(y>0.5) m a_y = {fy:.4e} against −2σ/d = {want:.4e} ({:+.2} %, bound 5 %)",
         100.0 * (fy / want - 1.0)
     );
-    assert!((fy / want - 1.0).abs() < 0.05, "pull {fy} against {want}");
+    assert!(
+        (fy / want - 1.0).abs() < 0.05,
+        "{name}: pull {fy} against {want}"
+    );
 }
 
 /// The static droplet's state at one instant: the Laplace jump Δp (mean pressure inside
@@ -170,30 +216,62 @@ fn droplet_probe(sim: &Simulation, r0: f64) -> (f64, f64, f64) {
     (pin / nin - pout / nout, vmax, (v2 / n as f64).sqrt())
 }
 
-/// The static droplet (`configs/droplet_laplace.toml` at 20 particles across, from Δp = 0 at
-/// rest) with the sharp option and with Ott's mixture: the time average (per step, weighted by
-/// dt) of the Laplace jump over t ∈ [0.4, 0.8], after the liquid disc's radial acoustic mode
-/// (period 2πR/(2.405 c0) = 0.033) has been damped by the bulk viscosity, against the exact
-/// σ/R = 4; and the spurious speeds over the same window (largest peak |v|, mean RMS |v|), in
-/// units of σ/η_liquid and of the capillary speed √(σ/(ρR)). Measured (docs/physics.md
-/// "Static droplet"): sharp Δp = 4.230 (+5.76 %; the settled error at 20 across, not the 2 %
-/// of the acceptance), peak |v| 0.170 (8.5e-3 σ/η, 8.5e-2 √(σ/ρR)), RMS 0.031 (1.6e-3 σ/η,
-/// 1.6e-2 √(σ/ρR)); Ott's mixture Δp = 4.084 (+2.09 %), peak 0.346 (1.7e-2 σ/η, 0.17
-/// √(σ/ρR)), RMS 0.052 (2.6e-3 σ/η, 2.6e-2 √(σ/ρR)). Bounds: the error within ±2 % of the
-/// measured one (σ 10 % off moves Δp by 10 %), the speeds 1.24 × the measured ones.
+/// The static droplet (`configs/droplet_laplace.toml`, from Δp = 0 at rest): the time average
+/// (per step, weighted by dt) of the Laplace jump over a window after the liquid disc's radial
+/// acoustic mode (period 2πR/(2.405 c0) = 0.033) has been damped by the bulk viscosity, against
+/// the exact σ/R = 4; and the spurious speeds over the same window (largest peak |v|, mean RMS
+/// |v|), in units of σ/η_liquid and of the capillary speed √(σ/(ρR)). Three runs
+/// (docs/physics.md "Static droplet"):
+/// - the scene as shipped (pair colour ½, 70 neighbours) at its 30 particles across, t ∈ [0.5,
+///   1]: Δp = 3.9940 (−0.15 %; the acceptance of issue 17 is 2 %), peak |v| 0.0285 (1.43e-2
+///   √(σ/ρR)), RMS 0.0045 (2.26e-3 √(σ/ρR));
+/// - the earlier setting (density-weighted colour, 30 neighbours) at 20 across, t ∈ [0.4, 0.8],
+///   sharp option: Δp = 4.230 (+5.76 %), peak |v| 0.170 (8.5e-2 √(σ/ρR)), RMS 0.031 (1.6e-2
+///   √(σ/ρR));
+/// - the same with Ott's mixture: Δp = 4.084 (+2.09 %), peak 0.346 (0.17 √(σ/ρR)), RMS 0.052
+///   (2.6e-2 √(σ/ρR)).
+///
+/// Bounds: the error within ±2 % of the measured one for the earlier setting and ±1 % for the
+/// scene (σ 10 % off moves Δp by 10 %), the speeds 1.24 × the measured ones.
 #[test]
 fn droplet_laplace_jump_and_spurious_speeds() {
-    // option, error bounds, bounds on the peak and RMS speeds in units of √(σ/(ρR))
-    for (mp, lo, hi, peak_max, rms_max) in [
-        ("sharp", 0.0375, 0.0775, 0.105, 0.0195),
-        ("fraction_weighted", 0.001, 0.041, 0.215, 0.0325),
+    let earlier_at = |mp: &str| -> Vec<String> {
+        let mut set: Vec<String> = EARLIER.iter().map(|s| s.to_string()).collect();
+        set.push(format!("hydro.multiphase=\"{mp}\""));
+        set.push("regions.0.spacing=0.025".into());
+        set.push("regions.1.spacing=0.025".into());
+        set
+    };
+    // run, --set, window, error bounds, bounds on the peak and RMS speeds in units of √(σ/(ρR))
+    for (mp, set, (t_a, t_b), lo, hi, peak_max, rms_max) in [
+        (
+            "scene",
+            Vec::new(),
+            (0.5, 1.0),
+            -0.0115,
+            0.0085,
+            0.0177,
+            0.0028,
+        ),
+        (
+            "sharp, earlier",
+            earlier_at("sharp"),
+            (0.4, 0.8),
+            0.0375,
+            0.0775,
+            0.105,
+            0.0195,
+        ),
+        (
+            "fraction_weighted, earlier",
+            earlier_at("fraction_weighted"),
+            (0.4, 0.8),
+            0.001,
+            0.041,
+            0.215,
+            0.0325,
+        ),
     ] {
-        let set: Vec<String> = [
-            format!("hydro.multiphase=\"{mp}\""),
-            "regions.0.spacing=0.025".into(),
-            "regions.1.spacing=0.025".into(),
-        ]
-        .to_vec();
         let l = droplet_scene(&set);
         let sigma = l.scene.hydro.surface_tension.as_ref().unwrap()[0].sigma;
         let (r0, rho_l) = (0.25, 1.0);
@@ -202,7 +280,6 @@ fn droplet_laplace_jump_and_spurious_speeds() {
             .num_threads(1)
             .build()
             .unwrap();
-        let (t_a, t_b) = (0.4, 0.8);
         let (mut sum, mut tw, mut vpeak, mut rms, mut nrms) = (0.0, 0.0, 0.0f64, 0.0, 0.0);
         pool.install(|| {
             let mut sim = Simulation::new(&l).unwrap();
