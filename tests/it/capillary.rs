@@ -54,7 +54,7 @@ fn droplet_mode2_period_matches_lamb() {
 /// Capillary wave at 40 particles a wavelength (the scene's), 2.6 periods: the period from the
 /// interface mode's zero crossings within 5 % of Lamb's 2π/ω, ω² = σk³/(ρ1 coth kh1 +
 /// ρ2 coth kh2) (issue 17's acceptance), and the amplitude within 20 % of A/ω. Measured
-/// +4.97 %: the margin is thin (60 a wavelength: +3.90 %, docs/capillary.md).
+/// +3.14 %, first peak 0.85 A/ω (60 a wavelength: +1.98 %, docs/capillary.md).
 #[test]
 fn capillary_wave_period_matches_lamb() {
     let m = measure("capillary_wave", &[], 2.6);
@@ -65,18 +65,19 @@ fn capillary_wave_period_matches_lamb() {
 /// The capillary wave (40 a wavelength, 2.6 periods) against Prosperetti's (1981) viscous
 /// initial-value solution for the same start (a0 = 0, interface speed A, deep layers: kh = π
 /// here, whose coth is 1.0037): the solution sampled at the run's own times goes through the
-/// same crossing and extremum fits. With the scene's ν (measured: period +3.58 % of
-/// Prosperetti's 0.4248, decay 2.01 against 0.465, 4.33 ×, RMS difference 0.316 of the peak)
-/// and with ten times it (decay 5.69 against 2.68, 2.12 ×; RMS 0.167; the period, −13.6 %, from
-/// crossings of a signal damped below the noise, is not held). The SPH wave damps several times
-/// faster than viscosity alone (docs/capillary.md); the bounds hold the period within 5 %, the
-/// damping at least the physical one and at most 1.25 × the measured ratio, and the RMS
-/// difference within 1.25 × the measured one.
+/// same crossing and extremum fits. With the scene's ν (measured: period +1.78 % of
+/// Prosperetti's 0.4248, decay 0.776 against 0.465, 1.67 ×, RMS difference 0.141 of the peak)
+/// and with ten times it (decay 3.34 against 2.69, 1.24 ×; RMS 0.180; the period, −14.1 %, from
+/// crossings of a signal damped below the noise, is not held). The SPH wave damps faster than
+/// viscosity alone (docs/capillary.md; 4.3 × and 2.1 × with the scene's earlier 30 neighbours and
+/// density-weighted colour); the bounds hold the period within 5 %, the damping at least the
+/// physical one and at most 1.25 × the measured ratio, and the RMS difference within 1.25 × the
+/// measured one.
 #[test]
 fn capillary_wave_against_prosperetti() {
     // (tag, overrides, period bound (None: not held), decay ratio bound, RMS bound)
     for (tag, set, period_tol, ratio_max, rms_max) in [
-        ("ν = 0.005 (the scene)", vec![], Some(0.05), 5.4, 0.40),
+        ("ν = 0.005 (the scene)", vec![], Some(0.05), 2.1, 0.18),
         (
             "ν = 0.05",
             vec![
@@ -84,8 +85,8 @@ fn capillary_wave_against_prosperetti() {
                 "fluids.1.viscosity.shear = 0.05",
             ],
             None,
-            2.65,
-            0.21,
+            1.55,
+            0.225,
         ),
     ] {
         let l = scene("capillary_wave", &set);
