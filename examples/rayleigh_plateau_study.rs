@@ -1,17 +1,18 @@
 //! The Rayleigh–Plateau study of docs/capillary.md: the growth-rate error of the column's
 //! fastest mode (`configs/rayleigh_plateau.toml`) against the inviscid two-fluid growth rate,
 //! with the wall time, over resolutions, one wider box and one stiffer liquid, printed as a
-//! Markdown table; and at each run's end (past pinch-off with RP_T_END = 1.8) the fragments
+//! Markdown table, with the fits over two later windows (|η| from 4εR and 6εR to 0.3R); and at
+//! each run's end (past pinch-off with RP_T_END = 2.0) the fragments
 //! against the one-drop-a-wavelength diameter (6R²λ)^{1/3}. Each run's series goes to series.csv under the system's temporary folder.
 //! Minutes, so a study, not a test: `cargo run --release --example rayleigh_plateau_study`.
 //! Environment: RP_STUDY (only the rows with these tags, `;`-separated), RP_SET (further
-//! `--set` overrides, `;`-separated), RP_T_END (run length, default 1.2; past pinch-off: 1.8),
+//! `--set` overrides, `;`-separated), RP_T_END (run length, default 1.2; past pinch-off: 2.0),
 //! RP_THREADS (default 1).
 
 #[path = "../tests/it/rayleigh_plateau_measure.rs"]
 mod rayleigh_plateau_measure;
 
-use rayleigh_plateau_measure::{measure, row, Measured};
+use rayleigh_plateau_measure::{fit, measure, row, Measured};
 
 /// The rows: tag, spacing, lateral half-width of the box, and further overrides.
 const ROWS: [(&str, f64, f64, &str); 5] = [
@@ -82,6 +83,15 @@ fn main() {
         set.extend(extra.split(';').filter(|e| !e.trim().is_empty()));
         let m = measure("rayleigh_plateau", &set, t_end, threads);
         println!("{}", row(tag, &m));
+        // later windows, past the start's transient (docs/capillary.md)
+        let c = &m.column;
+        for lo in [4.0, 6.0] {
+            let (w, _, n) = fit(&m.series, lo * c.epsilon.abs() * c.radius, 0.3 * c.radius);
+            println!(
+                "  later window |η| ∈ [{lo}εR, 0.3R]: ω = {w:.3} ({:+.2} %, {n} samples)",
+                100.0 * (w / c.omega - 1.0)
+            );
+        }
         println!(
             "  (ω exact with a coaxial wall at the box's half-width {half}: {:.4})",
             m.column.omega_walled
