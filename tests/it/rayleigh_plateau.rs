@@ -25,8 +25,8 @@ const DX6: [&str; 2] = [
 /// density (the calibrated masses count the column's lattice points: a column region once
 /// took the other region's density, so the gas started at the liquid's); the liquid exactly
 /// the lattice points inside r < R(1 + ε cos kx), counted here; each liquid volume m/ρ the
-/// lattice's Δx³/Σ_lattice W (one fluid's lattice through the interface and mirror ghosts at
-/// the planes: no neighbour missing) within 1e-9, so the SPH volume and η(0) are the lattice's
+/// lattice's Δx³/Σ_lattice W (both fluids on one lattice, mirror ghosts at the planes: no
+/// neighbour missing) within 1e-9, so the SPH volume and η(0) are the lattice's
 /// own. What the lattice itself gives (not the code's error, reported and bounded): its
 /// quantised column holds +1.65 % of πR²λ (+1.0 % at 8 a radius) and seeds η(0) = εR + 3.3 %
 /// (bounds 2 % and 5 %).
