@@ -99,8 +99,9 @@ pub fn add_stress(pi: &mut [f64; 9], g: &[f64], sigma: f64, d: usize) {
     }
 }
 
-/// Σ_{j∈l} (V_i² + V_j²) ρ_i/(ρ_i + ρ_j) F_ij dx for every fluid l that has σ with particle i's
-/// fluid, then Π_i (D×D values per particle, block-local order).
+/// Σ_{j∈l} (V_i² + V_j²) c̃_ij F_ij dx (c̃_ij = ρ_i/(ρ_i + ρ_j), or ½ for a `"half"` pair) for every
+/// fluid l that has σ with particle i's fluid, then Π_i (D×D values per particle, block-local
+/// order).
 #[inline(never)]
 fn colour_pass<L: Lane, T: PairReal, const D: usize>(
     blk: &PairBlock<T>,
