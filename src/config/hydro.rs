@@ -164,6 +164,23 @@ pub struct Hydro {
     /// gradient that drives a Poiseuille flow in a periodic channel); absent = none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub body_force: Option<Vec<f64>>,
+    /// A start's relaxation (`relaxation = { rate, until }`): every particle's acceleration
+    /// gains −γ v while the step starts before `until`, so the acoustic transient of a start
+    /// that is not the scheme's own equilibrium (an interface band's pressure) decays before
+    /// the measured time; absent = none. Its work is booked as boundary work.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relaxation: Option<Relaxation>,
+}
+
+/// `hydro.relaxation`: velocity damping −γ v for t < `until`.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Relaxation {
+    /// Damping rate γ [1/s]; the step is held to dt ≤ 1/γ while it acts (Heun and SSP-RK3
+    /// are stable for γ dt ≤ 2).
+    pub rate: f64,
+    /// End of the relaxation [s]; steps are cut to end there.
+    pub until: f64,
 }
 
 /// Discretisation of ∇·S for physical viscosity (paper §3.4).

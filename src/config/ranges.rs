@@ -17,6 +17,7 @@
 //! | `hydro.artificial_viscosity.alpha`, `.beta` | | > [`AV_ALPHA_ADVISED`], [`AV_BETA_ADVISED`] | over-damping |
 //! | `hydro.artificial_conductivity.alpha_u` | < 0 | > [`AV_ALPHA_ADVISED`] | anti-diffusion / smearing |
 //! | `hydro.surface_tension[k].sigma` | ≤ 0 or not finite | | a negative σ makes the interface grow |
+//! | `hydro.relaxation.rate`, `.until` | γ ≤ 0; `until` outside (t_start, t_end) | | damping amplifies / nothing left undamped |
 //! | `hydro.density_diffusion.delta` | > [`DELTA_MAX`] | | no longer a correction |
 //! | `output.snapshot_interval` | | > t_end − t_start | only the first and last are written |
 //! | `validation.error_range` | outside the domain | | the norm is over particles |
@@ -315,6 +316,26 @@ fn hydro(s: &Scene, warn: &mut Vec<Warning>, item: &Item) -> Result<(), Refusal>
                 st.sigma,
                 "(0, ∞)".into(),
                 "surface tension pulls an interface together only with σ > 0 (σ = 0: leave the entry out)".into(),
+            ));
+        }
+    }
+    if let Some(r) = &s.hydro.relaxation {
+        if !(r.rate > 0.0 && r.rate.is_finite()) {
+            return Err(item(
+                "hydro.relaxation.rate",
+                r.rate,
+                "(0, ∞)".into(),
+                "the damping −γ v relaxes only with γ > 0 (γ < 0 amplifies every motion)".into(),
+            ));
+        }
+        let (t0, t1) = (s.time.t_start, s.time.t_end);
+        if !(r.until > t0 && r.until < t1) {
+            return Err(item(
+                "hydro.relaxation.until",
+                r.until,
+                format!("(t_start, t_end) = ({t0:e}, {t1:e})"),
+                "the relaxation must end inside the run, or nothing undamped is left to measure"
+                    .into(),
             ));
         }
     }

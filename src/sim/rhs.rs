@@ -217,6 +217,15 @@ impl Simulation {
                 .max(self.eval.stats.window_peak_bytes),
             ..Default::default()
         });
+        if let Some(r) = self.relaxing() {
+            // a start's relaxation: −γ v on every particle (its work goes to the budget as
+            // the stage's external power)
+            for d in 0..dim {
+                for (a, &vi) in out.a[d].iter_mut().zip(inp.v[d]) {
+                    *a -= r * vi;
+                }
+            }
+        }
         // a summed density (or m/V with an evolved volume) is derived and kept; a density
         // evolved by the continuity equation is state and stays y0
         if self.scene.hydro.density != DensityMethod::Continuity {
@@ -262,6 +271,16 @@ impl Simulation {
             self.store.get_mut(Field::Vol).copy_from_slice(&out.rho);
         }
         out.rho = Vec::new(); // kept in the store; free it before the next stage
+    }
+
+    /// The damping rate γ of `hydro.relaxation` while the step in progress starts before its
+    /// end (`None` otherwise).
+    pub(super) fn relaxing(&self) -> Option<f64> {
+        self.scene
+            .hydro
+            .relaxation
+            .filter(|r| self.t < r.until)
+            .map(|r| r.rate)
     }
 
     /// Recompute derived columns (ρ, and H for variable smoothing) for the current state.

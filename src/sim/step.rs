@@ -173,6 +173,15 @@ impl Simulation {
         if let Some(m) = self.scene.time.dt_max {
             dt = dt.min(m);
         }
+        if let Some(rate) = self.relaxing() {
+            // the damping's own stability (γ dt ≤ 2 for Heun and SSP-RK3), with a margin
+            dt = dt.min(1.0 / rate);
+        }
+        // a relaxation's end is a stop: the damped steps end there
+        let t_stop = match self.scene.hydro.relaxation {
+            Some(r) if self.t < r.until => t_stop.min(r.until),
+            _ => t_stop,
+        };
         let remaining = t_stop - self.t;
         if dt >= remaining {
             dt = remaining;

@@ -183,3 +183,76 @@ fn energy_residual_falls_at_the_integrators_order() {
         }
     }
 }
+
+/// `hydro.relaxation` (velocity damping −γ v while a step starts before `until`): in the closed
+/// periodic box moving at a uniform (1, 0.5) plus its Taylor–Green field, internal forces
+/// cancel, so the total momentum P obeys dP/dt = −γ P and each Heun step multiplies it by
+/// 1 − γ dt + (γ dt)²/2 exactly (to round-off: ≤ 1e-12 of P). A step ends exactly at `until`;
+/// after it P is constant (≤ 1e-12 of P₀); the damping's impulse is booked as boundary work, so
+/// the momentum budget closes to ≤ 1e-9.
+#[test]
+fn relaxation_damps_momentum_at_heuns_factor_and_books_it() {
+    let (rate, until) = (10.0, 0.06);
+    let mut sim = scene(
+        "configs/box_2d.toml",
+        &[
+            "regions.0.particles=[20, 20]",
+            "kernel.neighbours=30.0",
+            "regions.0.velocity=[1.0, 0.5]",
+            "time.t_end=0.08",
+            &format!("hydro.relaxation.rate={rate}"),
+            &format!("hydro.relaxation.until={until}"),
+        ],
+    );
+    let momentum = |s: &Simulation| -> [f64; 2] {
+        let m = s.store.get(jetsph::particles::Field::M);
+        std::array::from_fn(|d| {
+            let v = s.store.get(jetsph::particles::Field::vel(d));
+            m.iter().zip(v).map(|(m, v)| m * v).sum()
+        })
+    };
+    let p0 = momentum(&sim);
+    let mut expect = p0;
+    let mut hit_until = false;
+    let t_end = sim.scene.time.t_end;
+    while sim.t < t_end {
+        let damped = sim.t < until;
+        let dt = sim.advance(t_end).unwrap();
+        let p = momentum(&sim);
+        if damped {
+            let g = rate * dt;
+            assert!(g <= 0.3, "γ dt = {g}: take a smaller rate for this check");
+            for d in 0..2 {
+                expect[d] *= 1.0 - g + 0.5 * g * g;
+            }
+            hit_until |= sim.t == until;
+        }
+        for d in 0..2 {
+            assert!(
+                (p[d] - expect[d]).abs() <= 1e-12 * p0[d].abs(),
+                "t = {}: P[{d}] = {:e}, Heun's factor gives {:e}",
+                sim.t,
+                p[d],
+                expect[d]
+            );
+        }
+    }
+    assert!(hit_until, "no step ended at until = {until}");
+    // the damping acted: Heun's factors lie above e^{−γ dt} each (1 − g + g²/2 > e^{−g}),
+    // within 1 % of it at γ dt ≤ 0.3
+    let (ratio, exact) = (expect[0] / p0[0], (-rate * until).exp());
+    assert!(
+        ratio >= exact && ratio <= 1.01 * exact,
+        "P/P₀ = {ratio} against e^(−γ until) = {exact}"
+    );
+    let r = sim.budget_report().expect("a budget");
+    show("relaxed box", &r);
+    for (d, l) in r.momentum.iter().take(2).enumerate() {
+        assert!(l.boundary < 0.0, "no damping impulse booked on axis {d}");
+        assert!(
+            l.residual_relative <= 1e-9,
+            "momentum[{d}] residual {:e}",
+            l.residual_relative
+        );
+    }
+}

@@ -309,6 +309,20 @@ enum On {
 /// the message must name, refused or warned). Each is checked against `config::ranges`.
 const NONSENSE: &[(&str, On, &[&str], &str, Verdict)] = &[
     (
+        "a relaxation that lasts the whole run (nothing left to measure)",
+        On::Base,
+        &["hydro.relaxation.rate=100", "hydro.relaxation.until=1e-4"],
+        "hydro.relaxation.until",
+        Refused,
+    ),
+    (
+        "a relaxation with a negative damping rate (it would amplify)",
+        On::Base,
+        &["hydro.relaxation.rate=-5", "hydro.relaxation.until=1e-5"],
+        "hydro.relaxation.rate",
+        Refused,
+    ),
+    (
         "CFL 50, far beyond every tableau's stability region",
         On::Base,
         &["time.cfl=50"],
