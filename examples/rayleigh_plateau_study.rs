@@ -7,15 +7,20 @@
 //! Minutes, so a study, not a test: `cargo run --release --example rayleigh_plateau_study`.
 //! Environment: RP_STUDY (only the rows with these tags, `;`-separated), RP_SET (further
 //! `--set` overrides, `;`-separated), RP_T_END (run length, default 1.2; past pinch-off: 2.0),
-//! RP_THREADS (default 1).
+//! RP_THREADS (default 1). The relaxed rows damp the start's transient until t = 0.15 and run
+//! 0.15 longer; every row also prints the two-root fit (from rest after a relaxation).
 
 #[path = "../tests/it/rayleigh_plateau_measure.rs"]
 mod rayleigh_plateau_measure;
 
-use rayleigh_plateau_measure::{fit, measure, row, Measured};
+use rayleigh_plateau_measure::{fit, fit_modes, measure, row, Measured};
+
+/// A relaxed start (`hydro.relaxation`): the start's acoustic transient damped away before
+/// t = 0.15, then growth from rest, fitted from there (docs/capillary.md).
+const RELAXED: &str = "hydro.relaxation.rate = 100.0;hydro.relaxation.until = 0.15";
 
 /// The rows: tag, spacing, lateral half-width of the box, and further overrides.
-const ROWS: [(&str, f64, f64, &str); 5] = [
+const ROWS: [(&str, f64, f64, &str); 8] = [
     ("6 a radius", 1.0 / 24.0, 0.5, ""),
     ("8 a radius (the scene)", 1.0 / 32.0, 0.5, ""),
     ("10 a radius", 1.0 / 40.0, 0.5, ""),
@@ -26,6 +31,9 @@ const ROWS: [(&str, f64, f64, &str); 5] = [
         0.5,
         "fluids.1.eos.c0 = 20.0;regions.0.rho = 1.009712383",
     ),
+    ("6 a radius, relaxed", 1.0 / 24.0, 0.5, RELAXED),
+    ("8 a radius, relaxed", 1.0 / 32.0, 0.5, RELAXED),
+    ("10 a radius, relaxed", 1.0 / 40.0, 0.5, RELAXED),
 ];
 
 fn env_f64(key: &str, default: f64) -> f64 {
@@ -81,7 +89,9 @@ fn main() {
         let mut set: Vec<&str> = owned.iter().map(|s| s.as_str()).collect();
         set.extend(more.split(';').filter(|e| !e.trim().is_empty()));
         set.extend(extra.split(';').filter(|e| !e.trim().is_empty()));
-        let m = measure("rayleigh_plateau", &set, t_end, threads);
+        // a relaxed row runs 0.15 longer: the same time of growth after its release
+        let t_row = if more == RELAXED { t_end + 0.15 } else { t_end };
+        let m = measure("rayleigh_plateau", &set, t_row, threads);
         println!("{}", row(tag, &m));
         // later windows, past the start's transient (docs/capillary.md)
         let c = &m.column;
@@ -92,6 +102,13 @@ fn main() {
                 100.0 * (w / c.omega - 1.0)
             );
         }
+        // from rest after a relaxation: the growing and the decaying root together
+        let (w, a, b, n) = fit_modes(&m.series, m.t0, 0.3 * c.radius);
+        println!(
+            "  two-root fit A e^(ωt') + B e^(-ωt') from t0 = {} to |η| = 0.3R: ω = {w:.3} ({:+.2} %, A = {a:.3e}, B = {b:.3e}, {n} samples)",
+            m.t0,
+            100.0 * (w / c.omega - 1.0)
+        );
         println!(
             "  (ω exact with a coaxial wall at the box's half-width {half}: {:.4})",
             m.column.omega_walled

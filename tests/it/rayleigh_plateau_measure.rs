@@ -123,6 +123,48 @@ pub fn fit(series: &[(f64, f64, f64)], lo: f64, hi: f64) -> (f64, f64, usize) {
     (slope, ym - slope * tm, pts.len())
 }
 
+/// Growth from a state at rest (a relaxed start, `hydro.relaxation`): least-squares fit of
+/// η(t) = A e^{ω(t−t0)} + B e^{−ω(t−t0)} (the growing and the decaying root of the linear
+/// theory) over the samples from t0 until |η| first exceeds `hi`; ω by a scan over [0.2, 5)
+/// in steps of 10⁻³, A and B linear for each ω. Returns (ω, A, B, samples).
+#[allow(dead_code)]
+pub fn fit_modes(series: &[(f64, f64, f64)], t0: f64, hi: f64) -> (f64, f64, f64, usize) {
+    let mut pts: Vec<(f64, f64)> = Vec::new();
+    for s in series.iter().filter(|s| s.0 >= t0) {
+        if s.1.abs() > hi {
+            break;
+        }
+        pts.push((s.0 - t0, s.1.abs()));
+    }
+    let solve = |w: f64| {
+        let (mut s11, mut s12, mut s22, mut b1, mut b2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for &(t, y) in &pts {
+            let (e1, e2) = ((w * t).exp(), (-w * t).exp());
+            s11 += e1 * e1;
+            s12 += e1 * e2;
+            s22 += e2 * e2;
+            b1 += e1 * y;
+            b2 += e2 * y;
+        }
+        let d = s11 * s22 - s12 * s12;
+        let (a, b) = ((b1 * s22 - b2 * s12) / d, (s11 * b2 - s12 * b1) / d);
+        let res: f64 = pts
+            .iter()
+            .map(|&(t, y)| (a * (w * t).exp() + b * (-w * t).exp() - y).powi(2))
+            .sum();
+        (res, a, b)
+    };
+    let (mut best, mut at) = ((f64::INFINITY, 0.0, 0.0), 0.0);
+    for i in 200..5000 {
+        let w = i as f64 * 1e-3;
+        let r = solve(w);
+        if r.0 < best.0 {
+            (best, at) = (r, w);
+        }
+    }
+    (at, best.1, best.2, pts.len())
+}
+
 /// What one run measured.
 pub struct Measured {
     pub column: Column,
@@ -136,6 +178,8 @@ pub struct Measured {
     pub pinch: Option<f64>,
     /// Fragment statistics at the end (if the scene asks for them).
     pub fragments: Option<Stats>,
+    /// End of the start's relaxation (`hydro.relaxation.until`; 0 without one).
+    pub t0: f64,
     /// Particles, steps and wall time.
     pub n: usize,
     pub steps: u64,
@@ -170,8 +214,11 @@ pub fn measure(name: &str, set: &[&str], t_end: f64, threads: usize) -> Measured
         }
         let wall = start.elapsed().as_secs_f64();
         let (lo, hi) = (2.0 * c.epsilon.abs() * c.radius, 0.3 * c.radius);
-        let (omega, _, samples) = fit(&series, lo, hi);
-        let inside: Vec<f64> = series
+        // after a relaxation only: the damped steps are not the growth
+        let t0 = l.scene.hydro.relaxation.map_or(0.0, |r| r.until);
+        let from = series.iter().position(|s| s.0 >= t0).unwrap_or(0);
+        let (omega, _, samples) = fit(&series[from..], lo, hi);
+        let inside: Vec<f64> = series[from..]
             .iter()
             .filter(|s| s.1.abs() >= lo && s.1.abs() <= hi)
             .map(|s| s.0)
@@ -187,6 +234,7 @@ pub fn measure(name: &str, set: &[&str], t_end: f64, threads: usize) -> Measured
             fragments: spec.map(|s| sim.fragment_stats(&s)),
             series,
             pinch,
+            t0,
             n: sim.store.len(),
             steps: sim.step,
             wall,
