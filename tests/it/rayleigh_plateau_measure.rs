@@ -127,7 +127,6 @@ pub fn fit(series: &[(f64, f64, f64)], lo: f64, hi: f64) -> (f64, f64, usize) {
 /// η(t) = A e^{ω(t−t0)} + B e^{−ω(t−t0)} (the growing and the decaying root of the linear
 /// theory) over the samples from t0 until |η| first exceeds `hi`; ω by a scan over [0.2, 5)
 /// in steps of 10⁻³, A and B linear for each ω. Returns (ω, A, B, samples).
-#[allow(dead_code)]
 pub fn fit_modes(series: &[(f64, f64, f64)], t0: f64, hi: f64) -> (f64, f64, f64, usize) {
     let mut pts: Vec<(f64, f64)> = Vec::new();
     for s in series.iter().filter(|s| s.0 >= t0) {
