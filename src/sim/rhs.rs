@@ -222,7 +222,7 @@ impl Simulation {
             // the stage's external power)
             for d in 0..dim {
                 for (a, &vi) in out.a[d].iter_mut().zip(inp.v[d]) {
-                    *a -= r * vi;
+                    *a -= r.rate * vi;
                 }
             }
         }
@@ -273,14 +273,9 @@ impl Simulation {
         out.rho = Vec::new(); // kept in the store; free it before the next stage
     }
 
-    /// The damping rate γ of `hydro.relaxation` while the step in progress starts before its
-    /// end (`None` otherwise).
-    pub(super) fn relaxing(&self) -> Option<f64> {
-        self.scene
-            .hydro
-            .relaxation
-            .filter(|r| self.t < r.until)
-            .map(|r| r.rate)
+    /// `hydro.relaxation` while the step in progress starts before its end (`None` otherwise).
+    pub(super) fn relaxing(&self) -> Option<crate::config::Relaxation> {
+        self.scene.hydro.relaxation.filter(|r| self.t < r.until)
     }
 
     /// Recompute derived columns (ρ, and H for variable smoothing) for the current state.

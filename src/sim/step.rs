@@ -173,15 +173,13 @@ impl Simulation {
         if let Some(m) = self.scene.time.dt_max {
             dt = dt.min(m);
         }
-        if let Some(rate) = self.relaxing() {
-            // the damping's own stability (γ dt ≤ 2 for Heun and SSP-RK3), with a margin
-            dt = dt.min(1.0 / rate);
+        let mut t_stop = t_stop;
+        if let Some(r) = self.relaxing() {
+            // the damping's own stability (γ dt ≤ 2 for Heun and SSP-RK3), with a margin; and
+            // a relaxation's end is a stop: the damped steps end there
+            dt = dt.min(1.0 / r.rate);
+            t_stop = t_stop.min(r.until);
         }
-        // a relaxation's end is a stop: the damped steps end there
-        let t_stop = match self.scene.hydro.relaxation {
-            Some(r) if self.t < r.until => t_stop.min(r.until),
-            _ => t_stop,
-        };
         let remaining = t_stop - self.t;
         if dt >= remaining {
             dt = remaining;
