@@ -251,6 +251,15 @@ pub fn validate(s: &Scene) -> Check {
                 );
             }
         }
+        if !(0.0..0.5).contains(&r.jitter) {
+            return err(
+                key("jitter"),
+                format!(
+                    "needs 0 ≤ jitter < 0.5 (a fraction of the lattice spacing: each particle stays in its lattice cell), got {}",
+                    r.jitter
+                ),
+            );
+        }
         for a in 0..dim {
             if r.max[a] <= r.min[a] {
                 return err(

@@ -93,10 +93,12 @@ fn kept(s: &Scene, r: &Region, p: &[f64; 3]) -> bool {
 /// buffers).
 fn each_pos(s: &Scene, mut f: impl FnMut([f64; 3])) {
     let dim = s.dim();
-    for r in &s.regions {
+    for (ri, r) in s.regions.iter().enumerate() {
+        let mut c = 0u64;
         lattice_points(r, dim, |p| {
             if kept(s, r, &p) {
-                f(p);
+                f(jittered(r, ri, dim, c, p));
+                c += 1;
             }
         });
     }
@@ -132,6 +134,31 @@ impl SplitMix {
         z ^= z >> 31;
         (z >> 11) as f64 / (1u64 << 53) as f64
     }
+}
+
+/// Seed of the jitter's draws (`regions[k].jitter`), apart from the `random` perturbation's.
+const JITTER_SEED: u64 = 0x6a69_7474_6572;
+
+/// The `c`-th kept lattice point `p` of region `r` (index `ri`) displaced by its jitter: a
+/// uniform draw in ±jitter·Δx per axis, from the draws after c·dim of the region's own seed
+/// (its index and `jitter_seed`), so a particle's place depends on neither the rank count nor
+/// which particles a rank makes.
+fn jittered(r: &Region, ri: usize, dim: usize, c: u64, mut p: [f64; 3]) -> [f64; 3] {
+    if r.jitter == 0.0 {
+        return p;
+    }
+    let n = r.counts(dim);
+    let seed = JITTER_SEED
+        .wrapping_add((ri as u64).wrapping_mul(0x1_0000_0001))
+        .wrapping_add(r.jitter_seed.wrapping_mul(0x2545_f491_4f6c_dd1d));
+    let mut g = SplitMix::after(seed, c * dim as u64);
+    for a in 0..dim {
+        let dx = (r.max[a] - r.min[a]) / n[a] as f64;
+        // inside the region's box (a hex lattice's shifted row starts on its lower face)
+        let q = p[a] + r.jitter * dx * (2.0 * g.next_f64() - 1.0);
+        p[a] = q.clamp(r.min[a], r.max[a] - 1e-9 * dx);
+    }
+    p
 }
 
 /// The volume per particle of a region's lattice.
@@ -198,7 +225,7 @@ pub(super) fn region_particles(
 ) -> u64 {
     let dim = s.dim();
     let mut id = 0u64;
-    for r in &s.regions {
+    for (ri, r) in s.regions.iter().enumerate() {
         let vol = lattice_volume(r, dim);
         let fk = s.fluids.iter().position(|f| f.name == r.fluid).unwrap_or(0);
         let reos = &loaded.materials[fk];
@@ -211,6 +238,7 @@ pub(super) fn region_particles(
             let (my_id, my_c) = (id, c);
             id += 1;
             c += 1;
+            let p = jittered(r, ri, dim, my_c, p);
             if !share.keeps(&p) {
                 return;
             }
@@ -386,14 +414,19 @@ mod tests {
 
     #[test]
     fn ranks_create_the_serial_particles_once_each_and_about_their_share() {
-        // a nozzle's buffers, a ball on a shared lattice, a random perturbation
-        for path in [
-            "configs/diesel_quick.toml",
-            "configs/droplet_oscillation.toml",
-            "tests/data/mpi/advect_2d.toml",
+        // a nozzle's buffers, a ball on a shared lattice, a random perturbation, a jitter
+        let jitter = [
+            "regions.0.jitter = 0.4".to_string(),
+            "regions.1.jitter = 0.2".into(),
+        ];
+        for (path, set) in [
+            ("configs/diesel_quick.toml", &[][..]),
+            ("configs/droplet_oscillation.toml", &[][..]),
+            ("configs/droplet_oscillation.toml", &jitter[..]),
+            ("tests/data/mpi/advect_2d.toml", &[][..]),
         ] {
             let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
-            let l = crate::config::load(&file, &[]).unwrap();
+            let l = crate::config::load(&file, set).unwrap();
             let (all, total) = make(&l, &Share::all());
             assert_eq!(all.id, (0..total).collect::<Vec<_>>(), "{path}: serial ids");
             let serial: Vec<Vec<u64>> = (0..all.id.len()).map(|i| row(&all, i)).collect();
@@ -446,6 +479,75 @@ mod tests {
                     "{path}: {grid:?} ranks' particles differ from serial"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn a_jitter_moves_each_point_within_its_cell_and_leaves_the_rest() {
+        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("configs/droplet_oscillation.toml");
+        let lattice = crate::config::load(&file, &[]).unwrap();
+        let f = 0.3;
+        let set = [format!("regions.1.jitter = {f}")];
+        let jit = crate::config::load(&file, &set).unwrap();
+        let ((a, na), (b, nb)) = (make(&lattice, &Share::all()), make(&jit, &Share::all()));
+        assert_eq!((na, &a.id), (nb, &b.id), "the same particles");
+        let r = &jit.scene.regions[1];
+        let n = r.counts(2);
+        let dx: Vec<f64> = (0..2)
+            .map(|k| (r.max[k] - r.min[k]) / n[k] as f64)
+            .collect();
+        let n0 = jit.scene.regions[0].counts(2).iter().product::<usize>();
+        let kept0 = a.fluid_of.iter().filter(|&&q| q == a.fluid_of[0]).count();
+        assert!(
+            kept0 < n0,
+            "region 0 is a ball: its points are the first ones"
+        );
+        let (mut moved, mut sum, mut sq, mut cnt) = (0, [0.0; 2], [0.0; 2], 0.0);
+        for i in 0..a.id.len() {
+            assert_eq!(
+                (a.mass[i], a.rho0[i], a.u0[i], a.fluid_of[i]),
+                (b.mass[i], b.rho0[i], b.u0[i], b.fluid_of[i])
+            );
+            if i < kept0 {
+                assert_eq!(a.pos[i], b.pos[i], "region 0 has no jitter");
+                continue;
+            }
+            for k in 0..2 {
+                let d = (b.pos[i][k] - a.pos[i][k]) / dx[k];
+                assert!(d.abs() <= f, "particle {i} axis {k}: moved {d} Δx");
+                sum[k] += d;
+                sq[k] += d * d;
+                moved += (d != 0.0) as usize;
+            }
+            cnt += 1.0;
+        }
+        assert_eq!(moved, 2 * (a.id.len() - kept0), "every coordinate moves");
+        // a uniform draw in ±f: mean 0 (to 4 standard errors), variance f²/3 (to 5 %)
+        for k in 0..2 {
+            let (m, v) = (sum[k] / cnt, sq[k] / cnt);
+            assert!(m.abs() < 4.0 * f / (3.0 * cnt).sqrt(), "axis {k}: mean {m}");
+            assert!(
+                (v / (f * f / 3.0) - 1.0).abs() < 0.05,
+                "axis {k}: variance {v}"
+            );
+        }
+        // another seed, another realisation
+        let other = [set[0].clone(), "regions.1.jitter_seed = 7".into()];
+        let (c, _) = make(&crate::config::load(&file, &other).unwrap(), &Share::all());
+        let same = (kept0..a.id.len())
+            .filter(|&i| c.pos[i] == b.pos[i])
+            .count();
+        assert_eq!(same, 0, "seed 7 moves every particle elsewhere than seed 0");
+        // out of its cell, or negative: refused, naming the key and the range
+        for bad in ["0.5", "-0.1"] {
+            let e = crate::config::load(&file, &[format!("regions.1.jitter = {bad}")])
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("regions[1].jitter") && e.contains("0 ≤ jitter < 0.5"),
+                "{bad}: {e}"
+            );
         }
     }
 
