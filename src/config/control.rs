@@ -218,7 +218,9 @@ pub enum HaloChoice {
     Auto,
 }
 
-fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+/// True for a field's default value (serde's `skip_serializing_if`: the resolved scene lists
+/// only keys that differ from their defaults).
+pub(crate) fn is_default<T: Default + PartialEq>(v: &T) -> bool {
     *v == T::default()
 }
 

@@ -292,19 +292,11 @@ pub struct Region {
     /// Displace every kept lattice point by a reproducible uniform draw in ±jitter·Δx per axis
     /// (0 ≤ jitter < 0.5: each particle stays in its lattice cell): a start off the lattice,
     /// to be relaxed (`hydro.relaxation`) into a glass. Default 0: the lattice itself.
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "super::control::is_default")]
     pub jitter: f64,
     /// Seed of the jitter's draws: another seed, another realisation of the same start.
-    #[serde(default, skip_serializing_if = "is_zero_u64")]
+    #[serde(default, skip_serializing_if = "super::control::is_default")]
     pub jitter_seed: u64,
-}
-
-fn is_zero_u64(x: &u64) -> bool {
-    *x == 0
-}
-
-fn is_zero(x: &f64) -> bool {
-    *x == 0.0
 }
 
 /// `regions[k].column`: a column along x, its radius perturbed by one cosine along x, that

@@ -94,10 +94,11 @@ fn kept(s: &Scene, r: &Region, p: &[f64; 3]) -> bool {
 fn each_pos(s: &Scene, mut f: impl FnMut([f64; 3])) {
     let dim = s.dim();
     for (ri, r) in s.regions.iter().enumerate() {
+        let dx = lattice_spacing(r, dim);
         let mut c = 0u64;
         lattice_points(r, dim, |p| {
             if kept(s, r, &p) {
-                f(jittered(r, ri, dim, c, p));
+                f(jittered(r, ri, &dx, c, p));
                 c += 1;
             }
         });
@@ -139,43 +140,40 @@ impl SplitMix {
 /// Seed of the jitter's draws (`regions[k].jitter`), apart from the `random` perturbation's.
 const JITTER_SEED: u64 = 0x6a69_7474_6572;
 
-/// The `c`-th kept lattice point `p` of region `r` (index `ri`) displaced by its jitter: a
-/// uniform draw in ±jitter·Δx per axis, from the draws after c·dim of the region's own seed
-/// (its index and `jitter_seed`), so a particle's place depends on neither the rank count nor
-/// which particles a rank makes.
-fn jittered(r: &Region, ri: usize, dim: usize, c: u64, mut p: [f64; 3]) -> [f64; 3] {
+/// The `c`-th kept lattice point `p` of region `r` (index `ri`, lattice spacing `dx`)
+/// displaced by its jitter: a uniform draw in ±jitter·Δx per axis, from the draws after c·dim
+/// of the region's own seed (its index and `jitter_seed`), so a particle's place depends on
+/// neither the rank count nor which particles a rank makes.
+fn jittered(r: &Region, ri: usize, dx: &[f64], c: u64, mut p: [f64; 3]) -> [f64; 3] {
     if r.jitter == 0.0 {
         return p;
     }
-    let n = r.counts(dim);
+    let dim = dx.len();
     let seed = JITTER_SEED
         .wrapping_add((ri as u64).wrapping_mul(0x1_0000_0001))
         .wrapping_add(r.jitter_seed.wrapping_mul(0x2545_f491_4f6c_dd1d));
     let mut g = SplitMix::after(seed, c * dim as u64);
     for a in 0..dim {
-        let dx = (r.max[a] - r.min[a]) / n[a] as f64;
         // inside the region's box (a hex lattice's shifted row starts on its lower face)
-        let q = p[a] + r.jitter * dx * (2.0 * g.next_f64() - 1.0);
-        p[a] = q.clamp(r.min[a], r.max[a] - 1e-9 * dx);
+        let q = p[a] + r.jitter * dx[a] * (2.0 * g.next_f64() - 1.0);
+        p[a] = q.clamp(r.min[a], r.max[a] - 1e-9 * dx[a]);
     }
     p
 }
 
-/// The volume per particle of a region's lattice.
-fn lattice_volume(r: &Region, dim: usize) -> f64 {
+/// The spacing of a region's lattice on each axis.
+fn lattice_spacing(r: &Region, dim: usize) -> Vec<f64> {
     let n = r.counts(dim);
-    let dx: Vec<f64> = (0..dim)
+    (0..dim)
         .map(|a| (r.max[a] - r.min[a]) / n[a] as f64)
-        .collect();
-    dx.iter().product()
+        .collect()
 }
 
 /// Every lattice point of a region (ball not applied), in lattice order (x fastest), to `f`.
 fn lattice_points(r: &Region, dim: usize, mut f: impl FnMut([f64; 3])) {
-    let len: Vec<f64> = (0..dim).map(|a| r.max[a] - r.min[a]).collect();
     let n = r.counts(dim);
     let hex = r.lattice == Lattice::Hex && dim == 2;
-    let dx: Vec<f64> = (0..dim).map(|a| len[a] / n[a] as f64).collect();
+    let dx = lattice_spacing(r, dim);
     let nz = if dim == 3 { n[2] } else { 1 };
     let ny = if dim >= 2 { n[1] } else { 1 };
     for k in 0..nz {
@@ -226,7 +224,8 @@ pub(super) fn region_particles(
     let dim = s.dim();
     let mut id = 0u64;
     for (ri, r) in s.regions.iter().enumerate() {
-        let vol = lattice_volume(r, dim);
+        let dx = lattice_spacing(r, dim);
+        let vol: f64 = dx.iter().product(); // the volume per particle
         let fk = s.fluids.iter().position(|f| f.name == r.fluid).unwrap_or(0);
         let reos = &loaded.materials[fk];
         // the c-th kept point of the region (c from 0) draws dim numbers after c·dim draws
@@ -238,7 +237,7 @@ pub(super) fn region_particles(
             let (my_id, my_c) = (id, c);
             id += 1;
             c += 1;
-            let p = jittered(r, ri, dim, my_c, p);
+            let p = jittered(r, ri, &dx, my_c, p);
             if !share.keeps(&p) {
                 return;
             }
