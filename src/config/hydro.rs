@@ -92,6 +92,36 @@ pub struct SurfaceTension {
     /// The pair colour c̃_ij of the colour gradient (default `density`).
     #[serde(default)]
     pub pair_colour: PairColour,
+    /// The form of the capillary stress (default `traceless`).
+    #[serde(default)]
+    pub stress: CapillaryStress,
+}
+
+/// The pair's stress in the capillary force m_i dv_i/dt += Σ_j (…)·∇_iW_ij
+/// (`hydro.capillary_pair`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PairStress {
+    /// Π_i V_i² + Π_j V_j² (Hu & Adams 2006, eq. 20): each particle's own stress.
+    #[default]
+    Sum,
+    /// (V_i² + V_j²) (ρ_j Π_i + ρ_i Π_j)/(ρ_i + ρ_j): the density-weighted pair average that
+    /// the sharp option's pressure force uses (Adami, Hu & Adams 2013, eqs. 7–8), so the
+    /// stress's isotropic part meets the pressure in one discrete operator.
+    DensityAverage,
+}
+
+/// The capillary stress Π built on a colour gradient ∇c, n̂ = ∇c/|∇c|.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum CapillaryStress {
+    /// Π = σ|∇c|(I/d − n̂n̂) (Hu & Adams 2006, eq. 18): traceless, so the band's normal stress
+    /// (1 − 1/d)σ|∇c| is balanced by a pressure deficit of that size inside the band.
+    #[default]
+    Traceless,
+    /// Π = σ|∇c|(I − n̂n̂), whose divergence is σκ∇c exactly (Brackbill et al. 1992's CSF
+    /// force, Lafaurie et al. 1994): no normal stress, so no pressure deficit in the band.
+    Csf,
 }
 
 /// The inter-particle colour c̃_ij of a fluid pair's colour gradient (c_i = 0, c_j = 1).
@@ -160,6 +190,9 @@ pub struct Hydro {
     /// pair); absent = off (no colour-gradient or capillary pass runs).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub surface_tension: Option<Vec<SurfaceTension>>,
+    /// How a pair of particles shares their capillary stresses in the force (default `sum`).
+    #[serde(default)]
+    pub capillary_pair: PairStress,
     /// Uniform body acceleration g [m/s²], one entry per dimension (gravity, or the pressure
     /// gradient that drives a Poiseuille flow in a periodic channel); absent = none.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -304,7 +304,8 @@ pub fn evaluate(
     // surface tension (Hu & Adams 2006; Adami et al. 2010 eq. 15): for i of fluid k and each l
     // with σ_kl > 0, ∇c^l_i = V_i⁻¹ Σ_{j∈l} (V_i² + V_j²) c̃_ij ∇_iW_ij (c̃ = ρ_i/(ρ_i + ρ_j), or ½
     // with pair_colour = "half"), then
-    // Π_i = Σ_l σ_kl (|∇c^l|²/d I − ∇c^l ⊗ ∇c^l)/|∇c^l|; the ghosts' mirrored (s_a s_b Π_ab)
+    // Π_i = Σ_l σ_kl (w |∇c^l|² I − ∇c^l ⊗ ∇c^l)/|∇c^l| with w = 1/d, or 1 with
+    // stress = "csf"; the ghosts' mirrored (s_a s_b Π_ab)
     let mut cap = vec![[0.0f64; 9]; nall];
     if let Some(tab) = &phys.sigma {
         for i in 0..n {
@@ -333,7 +334,12 @@ pub fn evaluate(
                 if g2 > 0.0 {
                     for a in 0..dim {
                         for b in 0..dim {
-                            let iso = if a == b { g2 / dim as f64 } else { 0.0 };
+                            let w = if tab.csf[ki * tab.nf + l] {
+                                1.0
+                            } else {
+                                1.0 / dim as f64
+                            };
+                            let iso = if a == b { g2 * w } else { 0.0 };
                             cap[i][a * 3 + b] += sigma * (iso - g[a] * g[b]) / g2.sqrt();
                         }
                     }
@@ -422,13 +428,21 @@ pub fn evaluate(
                     out.du[i] -= 0.5 * fa * vij / frame.rho[i];
                 }
             }
-            if phys.sigma.is_some() {
-                // m_i dv_i/dt += Σ_j (Π_i V_i² + Π_j V_j²)·∇_iW_ij
+            if let Some(tab) = &phys.sigma {
+                // m_i dv_i/dt += Σ_j (Π_i V_i² + Π_j V_j²)·∇_iW_ij, or with the density
+                // average Σ_j (V_i² + V_j²)(ρ_j Π_i + ρ_i Π_j)/(ρ_i + ρ_j)·∇_iW_ij
                 let (vi2, vj2) = (frame.vol[i] * frame.vol[i], frame.vol[j] * frame.vol[j]);
+                let (ri, rj) = (frame.rho[i], frame.rho[j]);
                 for a in 0..dim {
                     let mut t = 0.0;
                     for b in 0..dim {
-                        t += (cap[i][a * 3 + b] * vi2 + cap[j][a * 3 + b] * vj2) * f * dx[b];
+                        let (pi, pj) = (cap[i][a * 3 + b], cap[j][a * 3 + b]);
+                        let pair = if tab.average {
+                            (vi2 + vj2) * (rj * pi + ri * pj) / (ri + rj)
+                        } else {
+                            pi * vi2 + pj * vj2
+                        };
+                        t += pair * f * dx[b];
                     }
                     out.a[a][i] += t / frame.m[i];
                 }

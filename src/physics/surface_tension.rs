@@ -9,12 +9,15 @@
 //!    ∇c^l_i = V_i⁻¹ Σ_{j∈l} (V_i² + V_j²) c̃_ij ∇_iW_ij. Only other-fluid neighbours
 //!    enter, so the bulk gets exactly zero (Adami's one-colour sum differs by a zeroth-order
 //!    lattice error). Then the stress Π_i = Σ_l σ_kl |∇c^l_i| (I/d − n̂n̂), n̂ = ∇c/|∇c|, into
-//!    the frame column [`Col::Capillary`].
-//! 2. [`CapillaryForce`]: m_i dv_i/dt += Σ_j (Π_i V_i² + Π_j V_j²)·∇_iW_ij. The pair force is
+//!    the frame column [`Col::Capillary`]; with the pair's `stress = "csf"`, I in place of I/d.
+//! 2. [`CapillaryForce`]: m_i dv_i/dt += Σ_j (Π_i V_i² + Π_j V_j²)·∇_iW_ij, or with
+//!    `hydro.capillary_pair = "density_average"` Σ_j (V_i² + V_j²)(ρ_jΠ_i + ρ_iΠ_j)/(ρ_i + ρ_j)·∇_iW_ij,
+//!    the sharp option's pressure average (Adami, Hu & Adams 2013). The pair force is
 //!    antisymmetric, so momentum is conserved exactly. ∇·[σ|∇c|(I − n̂n̂)] = σκ∇c with
 //!    κ = −∇·n̂ (Brackbill et al. 1992's CSF force); the I/d form differs from it by the gradient
 //!    ∇[(1 − 1/d)σ|∇c|], which the pressure takes up inside the interface band only, so the
-//!    Laplace jump Δp = σκ between the bulk phases is the same.
+//!    Laplace jump Δp = σκ between the bulk phases is the same. The `"csf"` form keeps I and
+//!    so has no such band gradient: its divergence is Brackbill's force itself.
 //!
 //! The step limit is the capillary one, dt ≤ 0.25 √(ρ̄ h³/(2πσ)) (Brackbill et al. 1992,
 //! eq. 61; Morris 2000), h = H/2 ([`capillary_limit`]).
@@ -35,15 +38,26 @@ pub struct SigmaTable {
     pub sigma: Vec<f64>,
     /// Pair colour ½ instead of ρ_i/(ρ_i + ρ_j) for the pair (k, l), row-major nf × nf.
     pub half: Vec<bool>,
+    /// The CSF stress σ|∇c|(I − n̂n̂) instead of the traceless one for the pair (k, l).
+    pub csf: Vec<bool>,
+    /// The force's pair stress is the density-weighted average (`hydro.capillary_pair =
+    /// "density_average"`).
+    pub average: bool,
 }
 
 impl SigmaTable {
-    /// The table of the scene's entries, fluids by index in `names`; `None` without entries.
-    pub fn new(st: Option<&[crate::config::SurfaceTension]>, names: &[&str]) -> Option<Self> {
+    /// The table of the scene's entries, fluids by index in `names`, with the force's pair
+    /// stress `pair`; `None` without entries.
+    pub fn new(
+        st: Option<&[crate::config::SurfaceTension]>,
+        names: &[&str],
+        pair: crate::config::PairStress,
+    ) -> Option<Self> {
         let st = st.filter(|s| !s.is_empty())?;
         let nf = names.len();
         let mut sigma = vec![0.0; nf * nf];
         let mut half = vec![false; nf * nf];
+        let mut csf = vec![false; nf * nf];
         for e in st {
             let k = names.iter().position(|n| *n == e.fluids[0])?;
             let l = names.iter().position(|n| *n == e.fluids[1])?;
@@ -52,8 +66,17 @@ impl SigmaTable {
             let h = e.pair_colour == crate::config::PairColour::Half;
             half[k * nf + l] = h;
             half[l * nf + k] = h;
+            let c = e.stress == crate::config::CapillaryStress::Csf;
+            csf[k * nf + l] = c;
+            csf[l * nf + k] = c;
         }
-        Some(SigmaTable { nf, sigma, half })
+        Some(SigmaTable {
+            nf,
+            sigma,
+            half,
+            csf,
+            average: pair == crate::config::PairStress::DensityAverage,
+        })
     }
     /// σ_kl.
     #[inline]
@@ -64,6 +87,15 @@ impl SigmaTable {
     #[inline]
     pub fn half(&self, k: usize, l: usize) -> bool {
         self.half[k * self.nf + l]
+    }
+    /// The isotropic part's weight in the pair's stress: 1 for `stress = "csf"`, 1/d otherwise.
+    #[inline]
+    pub fn iso(&self, k: usize, l: usize, d: usize) -> f64 {
+        if self.csf[k * self.nf + l] {
+            1.0
+        } else {
+            1.0 / d as f64
+        }
     }
 }
 
@@ -83,16 +115,16 @@ impl<'a> ColourGradient<'a> {
     }
 }
 
-/// The stress Π = σ|g|(I/d − g⊗g/|g|²) of one colour gradient `g`, added to `pi` (D×D,
-/// row-major); nothing where g = 0.
+/// The stress Π = σ|g|(w I − g⊗g/|g|²) of one colour gradient `g`, added to `pi` (D×D,
+/// row-major), with the isotropic weight w = 1/d (traceless) or 1 (CSF); nothing where g = 0.
 #[inline]
-pub fn add_stress(pi: &mut [f64; 9], g: &[f64], sigma: f64, d: usize) {
+pub fn add_stress(pi: &mut [f64; 9], g: &[f64], sigma: f64, w: f64, d: usize) {
     let g2: f64 = g[..d].iter().map(|x| x * x).sum();
     if g2 > 0.0 {
         let norm = g2.sqrt();
         for a in 0..d {
             for b in 0..d {
-                let iso = if a == b { g2 / d as f64 } else { 0.0 };
+                let iso = if a == b { g2 * w } else { 0.0 };
                 pi[a * d + b] += sigma * (iso - g[a] * g[b]) / norm;
             }
         }
@@ -144,7 +176,7 @@ fn colour_pass<L: Lane, T: PairReal, const D: usize>(
             for b in 0..D {
                 gs[b] = g[b].hsum() / vi;
             }
-            add_stress(&mut pi, &gs, table.get(k, l), D);
+            add_stress(&mut pi, &gs, table.get(k, l), table.iso(k, l, D), D);
         }
         out.extend_from_slice(&pi[..D * D]);
     }
@@ -208,9 +240,10 @@ impl<'a> CapillaryForce<'a> {
     }
 }
 
-/// Σ_j (Π_i V_i² + Π_j V_j²)_ab F_ij dx_b per axis a (D values per particle).
+/// Σ_j (Π_i V_i² + Π_j V_j²)_ab F_ij dx_b per axis a (D values per particle); with `AVG`,
+/// Σ_j (V_i² + V_j²) ((ρ_j Π_i + ρ_i Π_j)/(ρ_i + ρ_j))_ab F_ij dx_b.
 #[inline(never)]
-fn force_pass<L: Lane, T: PairReal, const D: usize>(
+fn force_pass<L: Lane, T: PairReal, const D: usize, const AVG: bool>(
     blk: &PairBlock<T>,
     w: &Frame,
     out: &mut Vec<f64>,
@@ -220,9 +253,10 @@ fn force_pass<L: Lane, T: PairReal, const D: usize>(
         let i = blk.ids[li] as usize;
         let (s, e) = (blk.offsets[li] as usize, blk.offsets[li + 1] as usize);
         let vi2 = w.vol[i] * w.vol[i];
+        let rhoi = L::splat(w.rho[i]);
         let mut pii = [L::splat(0.0); 9];
         for (c, p) in pii.iter_mut().enumerate().take(D * D) {
-            *p = L::splat(vi2 * w.capillary[c][i]);
+            *p = L::splat(if AVG { 1.0 } else { vi2 } * w.capillary[c][i]);
         }
         let mut acc = [L::splat(0.0); 3];
         let mut k = s;
@@ -231,14 +265,30 @@ fn force_pass<L: Lane, T: PairReal, const D: usize>(
             let vj = L::gather(&w.vol, jj);
             let (vj2, f) = (vj * vj, T::load::<L>(&blk.f[k..]));
             let mut dx = [L::splat(0.0); 3];
-            for b in 0..D {
-                dx[b] = f * T::load::<L>(&blk.dx[b][k..]);
-            }
-            for a in 0..D {
+            if AVG {
+                // (V_i² + V_j²)/(ρ_i + ρ_j) into F, then ρ_j Π_i + ρ_i Π_j per component
+                let rhoj = L::gather(&w.rho, jj);
+                let g = f * vj.mul_add(vj, L::splat(vi2)) / (rhoi + rhoj);
                 for b in 0..D {
-                    let c = a * D + b;
-                    let t = vj2.mul_add(L::gather(&w.capillary[c], jj), pii[c]);
-                    acc[a] = t.mul_add(dx[b], acc[a]);
+                    dx[b] = g * T::load::<L>(&blk.dx[b][k..]);
+                }
+                for a in 0..D {
+                    for b in 0..D {
+                        let c = a * D + b;
+                        let t = rhoi.mul_add(L::gather(&w.capillary[c], jj), rhoj * pii[c]);
+                        acc[a] = t.mul_add(dx[b], acc[a]);
+                    }
+                }
+            } else {
+                for b in 0..D {
+                    dx[b] = f * T::load::<L>(&blk.dx[b][k..]);
+                }
+                for a in 0..D {
+                    for b in 0..D {
+                        let c = a * D + b;
+                        let t = vj2.mul_add(L::gather(&w.capillary[c], jj), pii[c]);
+                        acc[a] = t.mul_add(dx[b], acc[a]);
+                    }
                 }
             }
             k += L::N;
@@ -253,16 +303,23 @@ impl Pass for CapillaryForce<'_> {
         "surface_tension"
     }
     fn reads(&self) -> Cols {
-        Cols::of(&[Col::M, Col::Vol, Col::Capillary])
+        if self.table.average {
+            Cols::of(&[Col::M, Col::Vol, Col::Rho, Col::Capillary])
+        } else {
+            Cols::of(&[Col::M, Col::Vol, Col::Capillary])
+        }
     }
     fn writes(&self) -> Cols {
         Cols::NONE
     }
     fn pairs<L: Lane, T: PairReal>(&self, blk: &PairBlock<T>, frame: &Frame, out: &mut Vec<f64>) {
-        match self.phys.dim {
-            1 => force_pass::<L, T, 1>(blk, frame, out),
-            2 => force_pass::<L, T, 2>(blk, frame, out),
-            _ => force_pass::<L, T, 3>(blk, frame, out),
+        match (self.phys.dim, self.table.average) {
+            (1, false) => force_pass::<L, T, 1, false>(blk, frame, out),
+            (2, false) => force_pass::<L, T, 2, false>(blk, frame, out),
+            (_, false) => force_pass::<L, T, 3, false>(blk, frame, out),
+            (1, true) => force_pass::<L, T, 1, true>(blk, frame, out),
+            (2, true) => force_pass::<L, T, 2, true>(blk, frame, out),
+            (_, true) => force_pass::<L, T, 3, true>(blk, frame, out),
         }
     }
     /// Adds the sum over m_i to dv/dt (after the force pass has set it).

@@ -144,6 +144,7 @@ impl Simulation {
             sigma: crate::physics::surface_tension::SigmaTable::new(
                 s.hydro.surface_tension.as_deref(),
                 &s.fluids.iter().map(|f| f.name.as_str()).collect::<Vec<_>>(),
+                s.hydro.capillary_pair,
             ),
             smoothing: s.kernel.smoothing,
             eta,

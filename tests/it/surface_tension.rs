@@ -7,7 +7,7 @@
 use crate::physics::{
     check_against_reference, jiggle, max_rel, sweep_and_reference, two_fluid_scene_with,
 };
-use jetsph::config::{load, LoadedScene, PairColour, SurfaceTension};
+use jetsph::config::{load, CapillaryStress, LoadedScene, PairColour, PairStress, SurfaceTension};
 use jetsph::particles::Field;
 use jetsph::sim::Simulation;
 use jetsph::sweep::RhsOutput;
@@ -20,16 +20,27 @@ const TAIT: &str = "kind = \"tait\", rho0 = 10.0, c0 = 20.0, gamma = 7.0, p0 = 1
 /// The two-fluid scene (flat interface at y = 0.5, jiggled by the caller) with σ between the
 /// fluids and the density-weighted pair colour, or without σ.
 fn st_scene(boundary: &str, multiphase: &str, av: bool, sigma: Option<f64>) -> LoadedScene {
-    st_scene_with(boundary, multiphase, av, sigma, PairColour::Density)
+    st_scene_with(
+        boundary,
+        multiphase,
+        av,
+        sigma,
+        PairColour::Density,
+        CapillaryStress::Traceless,
+        PairStress::Sum,
+    )
 }
 
-/// [`st_scene`] with the pair colour `colour`.
+/// [`st_scene`] with the pair colour `colour`, the stress form `stress` and the force's pair
+/// stress `pair_stress`.
 fn st_scene_with(
     boundary: &str,
     multiphase: &str,
     av: bool,
     sigma: Option<f64>,
     pair_colour: PairColour,
+    stress: CapillaryStress,
+    pair_stress: PairStress,
 ) -> LoadedScene {
     let mut l = two_fluid_scene_with(boundary, multiphase, av, 16, TAIT);
     l.scene.hydro.surface_tension = sigma.map(|sigma| {
@@ -37,8 +48,10 @@ fn st_scene_with(
             fluids: ["heavy".into(), "light".into()],
             sigma,
             pair_colour,
+            stress,
         }]
     });
+    l.scene.hydro.capillary_pair = pair_stress;
     l
 }
 
@@ -60,7 +73,8 @@ fn wave(sim: &mut Simulation) {
 /// against the O(N²) reference on a jiggled two-fluid scene with a wavy interface and σ = 5,
 /// with walls and periodic axes, with and without artificial viscosity, with Ott's
 /// fraction-weighted mixture and with the sharp option, with both pair colours (the ½ colour
-/// must change dv/dt against the density-weighted one). Tolerances as for every pass: ρ 1e-13
+/// must change dv/dt against the density-weighted one), with the CSF stress and with the
+/// density-averaged pair stress (each must change it against the default). Tolerances as for every pass: ρ 1e-13
 /// and the derivatives 1e-11 of their largest value with f64 pairs, 1e-6 and 1e-5 with f32.
 /// The surface tension must change dv/dt by more than 1e-2 of its largest value.
 #[test]
@@ -77,14 +91,22 @@ fn surface_tension_sweep_matches_reference() {
             wave(&mut dens);
             let mut out_dens = RhsOutput::default();
             dens.rhs(None, &mut out_dens);
-            for ((lane, window, prec, arith), colour) in crate::util::SWEEP_VARIANTS
-                .into_iter()
-                .flat_map(|v| [(v, PairColour::Density), (v, PairColour::Half)])
+            let (tl, csf) = (CapillaryStress::Traceless, CapillaryStress::Csf);
+            let (sum, avg) = (PairStress::Sum, PairStress::DensityAverage);
+            for ((lane, window, prec, arith), colour, stress, pair) in
+                crate::util::SWEEP_VARIANTS.into_iter().flat_map(|v| {
+                    [
+                        (v, PairColour::Density, tl, sum),
+                        (v, PairColour::Half, tl, sum),
+                        (v, PairColour::Density, csf, sum),
+                        (v, PairColour::Density, tl, avg),
+                    ]
+                })
             {
                 let tag = format!(
-                    "{mp} {b} av={av} {lane:?} window {window} {prec:?} {arith:?} {colour:?}"
+                    "{mp} {b} av={av} {lane:?} window {window} {prec:?} {arith:?} {colour:?} {stress:?} {pair:?}"
                 );
-                let scene = st_scene_with(b, mp, av, Some(5.0), colour);
+                let scene = st_scene_with(b, mp, av, Some(5.0), colour, stress, pair);
                 let mut sim = Simulation::new(&scene).unwrap();
                 jiggle(&mut sim, 0.01);
                 wave(&mut sim);
@@ -102,18 +124,29 @@ fn surface_tension_sweep_matches_reference() {
                     let c = max_rel(&out_dens.a[1], &out.a[1]);
                     assert!(c > 1e-3, "{tag}: the ½ colour changes dv/dt by only {c:e}");
                 }
+                if stress == csf || pair == avg {
+                    let c = max_rel(&out_dens.a[1], &out.a[1]);
+                    assert!(c > 1e-3, "{tag}: the variant changes dv/dt by only {c:e}");
+                }
             }
         }
     }
 }
 
 /// One right-hand side with surface tension conserves the momentum Σ m a to round-off on a
-/// periodic scene (the capillary pair force (Π_i V_i² + Π_j V_j²)·∇_iW_ij is antisymmetric;
-/// σ = 5, so it dominates dv/dt), with both multi-phase options: |Σ m a| ≤ 1e-15 Σ m |a|.
+/// periodic scene (the capillary pair force (Π_i V_i² + Π_j V_j²)·∇_iW_ij is antisymmetric, and
+/// so is the density-averaged one; σ = 5, so it dominates dv/dt), with both multi-phase
+/// options: |Σ m a| ≤ 1e-15 Σ m |a|.
 #[test]
 fn surface_tension_conserves_momentum_by_one_rhs() {
-    for mp in ["fraction_weighted", "sharp"] {
-        let mut sim = Simulation::new(&st_scene("periodic", mp, false, Some(5.0))).unwrap();
+    let pairs = [PairStress::Sum, PairStress::DensityAverage];
+    for (mp, pair) in ["fraction_weighted", "sharp"]
+        .into_iter()
+        .flat_map(|m| pairs.map(|p| (m, p)))
+    {
+        let mut scene = st_scene("periodic", mp, false, Some(5.0));
+        scene.scene.hydro.capillary_pair = pair;
+        let mut sim = Simulation::new(&scene).unwrap();
         jiggle(&mut sim, 0.01);
         wave(&mut sim);
         let mut out = RhsOutput::default();
@@ -127,8 +160,8 @@ fn surface_tension_conserves_momentum_by_one_rhs() {
             scale += m[i] * out.a[0][i].hypot(out.a[1][i]);
         }
         let rate = p[0].abs().max(p[1].abs()) / scale;
-        println!("{mp}: momentum rate {rate:.2e} of Σ m|a| (bound 1e-15)");
-        assert!(rate < 1e-15, "{mp}: momentum rate {rate:e}");
+        println!("{mp} {pair:?}: momentum rate {rate:.2e} of Σ m|a| (bound 1e-15)");
+        assert!(rate < 1e-15, "{mp} {pair:?}: momentum rate {rate:e}");
     }
 }
 
