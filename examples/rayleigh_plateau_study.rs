@@ -109,6 +109,13 @@ fn main() {
             m.t0,
             100.0 * (w / c.omega - 1.0)
         );
+        let (dp, nl, ng) = m.jump;
+        println!(
+            "  Laplace jump at t = {}: Δp = {dp:.4} against σ/R = {:.4} ({:+.2} %; liquid within R/2: {nl}, gas beyond 1.6R: {ng})",
+            m.t0,
+            c.sigma / c.radius,
+            100.0 * (dp * c.radius / c.sigma - 1.0)
+        );
         println!(
             "  (ω exact with a coaxial wall at the box's half-width {half}: {:.4})",
             m.column.omega_walled

@@ -24,8 +24,11 @@ pub struct Column {
     /// How many copies of the simulated part make the whole column: 2 per symmetry plane
     /// (a wall face through the axis).
     pub copies: f64,
-    /// The liquid's fluid index.
+    /// The liquid's fluid index and the axis (y, z).
     pub liquid: u64,
+    pub center: [f64; 2],
+    /// σ of the scene's first surface-tension pair.
+    pub sigma: f64,
     /// The exact growth rate (unbounded ambient) and with a coaxial wall at the box's
     /// half-width (y extent beyond the axis).
     pub omega: f64,
@@ -67,6 +70,8 @@ pub fn column_of(l: &LoadedScene) -> Column {
         lx,
         copies,
         liquid: s.fluids.iter().position(|f| f.name == r0.fluid).unwrap() as u64,
+        center: [c.center[0], c.center[1]],
+        sigma,
         omega: omega(f64::INFINITY),
         omega_walled: omega(half),
     }
@@ -101,6 +106,25 @@ pub fn amplitude(sim: &Simulation, c: &Column, bins: usize) -> (f64, f64) {
         .map(|v| (c.copies * v / (PI * width)).sqrt())
         .fold(f64::INFINITY, f64::min);
     (c.copies * sum / (PI * c.radius * c.lx), neck)
+}
+
+/// The column's Laplace jump now: the mean pressure of the liquid within R/2 of the axis less
+/// the gas's beyond 1.6R, against σ/R for a cylinder (the cos kx perturbation averages out
+/// over a wavelength). Returns (Δp, liquid particles, gas particles).
+pub fn laplace_jump(sim: &Simulation, c: &Column) -> (f64, usize, usize) {
+    let (y, z) = (sim.store.get(Field::Y), sim.store.get(Field::Z));
+    let fl = sim.store.col(Field::Fluid).u64();
+    let (mut pl, mut nl, mut pg, mut ng) = (0.0, 0, 0.0, 0);
+    for i in 0..y.len() {
+        let r = (y[i] - c.center[0]).hypot(z[i] - c.center[1]);
+        let p = sim.p_cs_at(i).0;
+        if fl[i] == c.liquid && r < 0.5 * c.radius {
+            (pl, nl) = (pl + p, nl + 1);
+        } else if fl[i] != c.liquid && r > 1.6 * c.radius {
+            (pg, ng) = (pg + p, ng + 1);
+        }
+    }
+    (pl / nl as f64 - pg / ng as f64, nl, ng)
 }
 
 /// Least-squares slope and intercept of ln |η| against t over the samples with |η| in
@@ -179,6 +203,8 @@ pub struct Measured {
     pub fragments: Option<Stats>,
     /// End of the start's relaxation (`hydro.relaxation.until`; 0 without one).
     pub t0: f64,
+    /// The Laplace jump ([`laplace_jump`]) at the first step that ends at or after t0.
+    pub jump: (f64, usize, usize),
     /// Particles, steps and wall time.
     pub n: usize,
     pub steps: u64,
@@ -203,8 +229,13 @@ pub fn measure(name: &str, set: &[&str], t_end: f64, threads: usize) -> Measured
         let a0 = amplitude(&sim, &c, bins);
         let mut series = vec![(0.0, a0.0, a0.1)];
         let mut pinch = None;
+        let t0 = l.scene.hydro.relaxation.map_or(0.0, |r| r.until);
+        let mut jump = None;
         while sim.t < t_end {
             sim.advance(t_end).unwrap();
+            if jump.is_none() && sim.t >= t0 {
+                jump = Some(laplace_jump(&sim, &c));
+            }
             let (a, neck) = amplitude(&sim, &c, bins);
             series.push((sim.t, a, neck));
             if pinch.is_none() && neck == 0.0 {
@@ -214,7 +245,6 @@ pub fn measure(name: &str, set: &[&str], t_end: f64, threads: usize) -> Measured
         let wall = start.elapsed().as_secs_f64();
         let (lo, hi) = (2.0 * c.epsilon.abs() * c.radius, 0.3 * c.radius);
         // after a relaxation only: the damped steps are not the growth
-        let t0 = l.scene.hydro.relaxation.map_or(0.0, |r| r.until);
         let from = series.iter().position(|s| s.0 >= t0).unwrap_or(0);
         let (omega, _, samples) = fit(&series[from..], lo, hi);
         let inside: Vec<f64> = series[from..]
@@ -234,6 +264,7 @@ pub fn measure(name: &str, set: &[&str], t_end: f64, threads: usize) -> Measured
             series,
             pinch,
             t0,
+            jump: jump.unwrap_or((f64::NAN, 0, 0)),
             n: sim.store.len(),
             steps: sim.step,
             wall,
