@@ -111,8 +111,8 @@ fn main() {
         );
         let (dp, nl, ng) = m.jump;
         println!(
-            "  Laplace jump at t = {}: Δp = {dp:.4} against σ/R = {:.4} ({:+.2} %; liquid within R/2: {nl}, gas beyond 1.6R: {ng})",
-            m.t0,
+            "  Laplace jump at t = {:.4}: Δp = {dp:.4} against σ/R = {:.4} ({:+.2} %; liquid within R/2: {nl}, gas beyond 1.6R: {ng})",
+            m.jump_t,
             c.sigma / c.radius,
             100.0 * (dp * c.radius / c.sigma - 1.0)
         );

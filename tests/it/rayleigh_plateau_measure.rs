@@ -203,8 +203,10 @@ pub struct Measured {
     pub fragments: Option<Stats>,
     /// End of the start's relaxation (`hydro.relaxation.until`; 0 without one).
     pub t0: f64,
-    /// The Laplace jump ([`laplace_jump`]) at the first step that ends at or after t0.
+    /// The Laplace jump ([`laplace_jump`]) at the first step that ends at or after t0, and
+    /// that step's end time.
     pub jump: (f64, usize, usize),
+    pub jump_t: f64,
     /// Particles, steps and wall time.
     pub n: usize,
     pub steps: u64,
@@ -234,7 +236,7 @@ pub fn measure(name: &str, set: &[&str], t_end: f64, threads: usize) -> Measured
         while sim.t < t_end {
             sim.advance(t_end).unwrap();
             if jump.is_none() && sim.t >= t0 {
-                jump = Some(laplace_jump(&sim, &c));
+                jump = Some((laplace_jump(&sim, &c), sim.t));
             }
             let (a, neck) = amplitude(&sim, &c, bins);
             series.push((sim.t, a, neck));
@@ -264,7 +266,8 @@ pub fn measure(name: &str, set: &[&str], t_end: f64, threads: usize) -> Measured
             series,
             pinch,
             t0,
-            jump: jump.unwrap_or((f64::NAN, 0, 0)),
+            jump: jump.map_or((f64::NAN, 0, 0), |j| j.0),
+            jump_t: jump.map_or(f64::NAN, |j| j.1),
             n: sim.store.len(),
             steps: sim.step,
             wall,
