@@ -190,8 +190,9 @@ pub struct Hydro {
     /// pair); absent = off (no colour-gradient or capillary pass runs).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub surface_tension: Option<Vec<SurfaceTension>>,
-    /// How a pair of particles shares their capillary stresses in the force (default `sum`).
-    #[serde(default)]
+    /// How a pair of particles shares their capillary stresses in the force (default `sum`;
+    /// listed in the resolved scene only when set otherwise).
+    #[serde(default, skip_serializing_if = "super::control::is_default")]
     pub capillary_pair: PairStress,
     /// Uniform body acceleration g [m/s²], one entry per dimension (gravity, or the pressure
     /// gradient that drives a Poiseuille flow in a periodic channel); absent = none.
