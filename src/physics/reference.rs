@@ -332,13 +332,9 @@ pub fn evaluate(
                 }
                 let g2: f64 = g.iter().map(|x| x * x).sum();
                 if g2 > 0.0 {
+                    let w = tab.iso(ki, l, dim);
                     for a in 0..dim {
                         for b in 0..dim {
-                            let w = if tab.csf[ki * tab.nf + l] {
-                                1.0
-                            } else {
-                                1.0 / dim as f64
-                            };
                             let iso = if a == b { g2 * w } else { 0.0 };
                             cap[i][a * 3 + b] += sigma * (iso - g[a] * g[b]) / g2.sqrt();
                         }
