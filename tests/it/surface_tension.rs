@@ -74,8 +74,9 @@ fn wave(sim: &mut Simulation) {
 /// with walls and periodic axes, with and without artificial viscosity, with Ott's
 /// fraction-weighted mixture and with the sharp option, with both pair colours (the ½ colour
 /// must change dv/dt against the density-weighted one), with the CSF stress and with the
-/// density-averaged pair stress (each must change it against the default). Tolerances as for every pass: ρ 1e-13
-/// and the derivatives 1e-11 of their largest value with f64 pairs, 1e-6 and 1e-5 with f32.
+/// density-averaged pair stress (each must change it against the default). Tolerances as for
+/// every pass: ρ 1e-13 and the derivatives 1e-11 of their largest value with f64 pairs, 1e-6
+/// and 1e-5 with f32.
 /// The surface tension must change dv/dt by more than 1e-2 of its largest value.
 #[test]
 fn surface_tension_sweep_matches_reference() {
@@ -120,11 +121,8 @@ fn surface_tension_sweep_matches_reference() {
                 let change =
                     max_rel(&out_off.a[1], &out.a[1]).max(max_rel(&out_off.a[0], &out.a[0]));
                 assert!(change > 1e-2, "{tag}: σ changes dv/dt by only {change:e}");
-                if colour == PairColour::Half {
-                    let c = max_rel(&out_dens.a[1], &out.a[1]);
-                    assert!(c > 1e-3, "{tag}: the ½ colour changes dv/dt by only {c:e}");
-                }
-                if stress == csf || pair == avg {
+                // each variant must change dv/dt against the default (density colour, traceless, sum)
+                if colour == PairColour::Half || stress == csf || pair == avg {
                     let c = max_rel(&out_dens.a[1], &out.a[1]);
                     assert!(c > 1e-3, "{tag}: the variant changes dv/dt by only {c:e}");
                 }
